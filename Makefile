@@ -1,0 +1,33 @@
+# freecad-shipmesh: every target that runs code sets the machine up first (idempotent).
+PY := /usr/bin/python3
+SAMPLE_OUT ?= build/demo
+
+.PHONY: setup demo test test-core test-app test-gui lint bench clean
+
+setup:
+	@bash tools/setup.sh
+
+demo: setup
+	$(PY) bin/shipmesh demo -o $(SAMPLE_OUT)
+
+lint: setup
+	$(PY) -m ruff check .
+
+test-core: setup
+	$(PY) -m pytest -q tests/core
+
+test-app: setup
+	$(PY) -m pytest -q tests/app
+
+test-gui: setup
+	$(PY) tests/gui/run_gui_tests.py
+
+test: setup lint
+	$(PY) -m pytest -q tests/core tests/app
+	$(PY) tests/gui/run_gui_tests.py
+
+bench: setup
+	$(PY) benchmarks/bench.py
+
+clean:
+	rm -rf build .pytest_cache

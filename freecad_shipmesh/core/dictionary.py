@@ -1,0 +1,285 @@
+"""The element dictionary: the structure as plain data that every stage of the pipeline speaks.
+
+Points are named positions (mm). Plates are planar (or warped 4-corner) polygons over point ids,
+with a kind, a thickness and openings. Rods are straight stiffeners or free edges between two
+point ids. Response points are positions that must become mesh nodes. See DOMAIN.md.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+PLATE_KINDS = ("plate", "web", "flange")
+ROD_KINDS = ("stiffener", "edge")
+DEFAULT_TOLERANCE = 1.0  # mm: fuzzy value of the Boolean refinement
+DEFAULT_WEB_RATIO = 4.0  # long side / short side above which a plate is a web
+WARP_TOLERANCE = 1e-6  # relative out-of-plane distance above which 4 corners are warped
+
+
+class DictionaryError(ValueError):
+    """Bad input: one or more problems, each naming the element at fault."""
+
+    def __init__(self, problems):
+        self.problems = list(problems) if not isinstance(problems, str) else [problems]
+        super().__init__("; ".join(self.problems))
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """One piece of an exact opening outline: a line (2 points) or a circular arc (start, a
+    point on the arc, end), in global coordinates."""
+
+    kind: str  # "line" | "arc"
+    points: tuple  # tuple of (x, y, z) tuples
+
+    def length(self):
+        p = np.asarray(self.points, dtype=float)
+        if self.kind == "line":
+            return float(np.linalg.norm(p[1] - p[0]))
+        centre, radius, sweep = arc_geometry(p[0], p[1], p[2])
+        return radius * sweep
+
+
+def arc_geometry(start, through, end):
+    """Centre, radius and swept angle (radians) of the arc start -> through -> end."""
+    a, b, c = (np.asarray(v, dtype=float) for v in (start, through, end))
+    ab, ac = b - a, c - a
+    normal = np.cross(ab, ac)
+    nn = float(np.dot(normal, normal))
+    if nn == 0.0:
+        raise ValueError("arc through collinear points")
+    centre = a + (np.dot(ac, ac) * np.cross(normal, ab) + np.dot(ab, ab) * np.cross(ac, normal)) / (
+        2.0 * nn
+    )
+    radius = float(np.linalg.norm(a - centre))
+    unit = normal / math.sqrt(nn)
+
+    def angle(v):
+        u = a - centre
+        w = np.cross(unit, u)
+        d = v - centre
+        return math.atan2(np.dot(d, w), np.dot(d, u)) % (2 * math.pi)
+
+    sweep = angle(c)
+    if sweep == 0.0:
+        sweep = 2 * math.pi
+    return centre, radius, sweep
+
+
+@dataclasses.dataclass
+class ParametricOpening:
+    """The reference files' opening, in its plate's local frame: a rounded rectangle with
+    straight lengths a (along the rotated x) and b, corner radius r, centre (x, y), rotation phi
+    in degrees. a = b = 0 is a circle of radius r, r = 0 an a x b rectangle, b = 0 a slot."""
+
+    x: float
+    y: float
+    phi: float = 0.0
+    a: float = 0.0
+    b: float = 0.0
+    r: float = 0.0
+
+    def area(self):
+        return self.a * self.b + 2.0 * self.r * (self.a + self.b) + math.pi * self.r**2
+
+    def local_outline(self):
+        """Exact outline in the plate frame (2D): list of (kind, [(x, y), ...]), counter-clockwise."""
+        a2, b2, r = self.a / 2.0, self.b / 2.0, self.r
+        cos, sin = math.cos(math.radians(self.phi)), math.sin(math.radians(self.phi))
+
+        def place(u, v):
+            return (self.x + cos * u - sin * v, self.y + sin * u + cos * v)
+
+        if r == 0.0:
+            corners = [(-a2, -b2), (a2, -b2), (a2, b2), (-a2, b2)]
+            return [("line", [place(*corners[i]), place(*corners[(i + 1) % 4])]) for i in range(4)]
+        if a2 == 0.0 and b2 == 0.0:
+            quarter = [(r, 0.0), (0.0, r), (-r, 0.0), (0.0, -r)]
+            mids = [(r * math.cos(t), r * math.sin(t)) for t in (0.25 * math.pi, 1.25 * math.pi)]
+            return [
+                ("arc", [place(*quarter[0]), place(*mids[0]), place(*quarter[2])]),
+                ("arc", [place(*quarter[2]), place(*mids[1]), place(*quarter[0])]),
+            ]
+        segments = []
+        centres = [(a2, -b2), (a2, b2), (-a2, b2), (-a2, -b2)]
+        start_angles = [-0.5 * math.pi, 0.0, 0.5 * math.pi, math.pi]
+        for i, ((cx, cy), t0) in enumerate(zip(centres, start_angles)):
+            arc = [
+                (cx + r * math.cos(t0 + k * 0.25 * math.pi), cy + r * math.sin(t0 + k * 0.25 * math.pi))
+                for k in (0, 1, 2)
+            ]
+            segments.append(("arc", [place(*p) for p in arc]))
+            nxt_c, nxt_t = centres[(i + 1) % 4], start_angles[(i + 1) % 4]
+            line_end = (nxt_c[0] + r * math.cos(nxt_t), nxt_c[1] + r * math.sin(nxt_t))
+            if math.dist(arc[2], line_end) > 0.0:
+                segments.append(("line", [place(*arc[2]), place(*line_end)]))
+        return segments
+
+    def segments(self, frame):
+        """Exact outline in global coordinates, given the plate frame (origin, ex, ey)."""
+        origin, ex, ey = frame
+        out = []
+        for kind, pts in self.local_outline():
+            out.append(
+                Segment(kind, tuple(tuple(origin + u * ex + v * ey) for u, v in pts))
+            )
+        return out
+
+
+@dataclasses.dataclass
+class OutlineOpening:
+    """An opening given by its exact outline (lines and arcs in global coordinates), as read from
+    a FreeCAD face's inner wire."""
+
+    outline: list  # list of Segment, closed, in order
+
+    def segments(self, frame=None):
+        return list(self.outline)
+
+    def area(self, frame):
+        return outline_area(self.outline, frame)
+
+
+def outline_area(segments, frame):
+    """Area enclosed by a closed outline of lines and arcs, measured in the plate plane."""
+    origin, ex, ey = frame
+    total = 0.0
+    normal = np.cross(ex, ey)
+    for seg in segments:
+        p = np.asarray(seg.points, dtype=float)
+        u = (p - origin) @ ex
+        v = (p - origin) @ ey
+        total += 0.5 * (u[0] * v[-1] - u[-1] * v[0])  # chord of the shoelace
+        if seg.kind == "arc":
+            centre, radius, sweep = arc_geometry(p[0], p[1], p[2])
+            segment_area = 0.5 * radius**2 * (sweep - math.sin(sweep))
+            turn = np.dot(np.cross(p[1] - p[0], p[2] - p[1]), normal)
+            total += segment_area if turn > 0 else -segment_area
+    return abs(total)
+
+
+@dataclasses.dataclass
+class Plate:
+    """A plate: corners are point ids in order; thickness in mm (None: not given)."""
+
+    id: str
+    corners: list
+    kind: str = "plate"
+    thickness: float = None
+    openings: list = dataclasses.field(default_factory=list)
+    strip_of: str = None  # id of the web this strip belongs to, where the input said so
+
+
+@dataclasses.dataclass
+class Rod:
+    """A straight stiffener, pillar or free edge between two point ids."""
+
+    id: str
+    ends: tuple
+    kind: str = "stiffener"
+    section: dict = None  # optional: {"area": mm2, "iy": mm4, "iz": mm4, "j": mm4}
+
+
+@dataclasses.dataclass
+class MeshHints:
+    """Size hints: global bounds and the web heights (or strip widths) that drive sizing."""
+
+    min_size: float = None
+    max_size: float = None
+    web_heights: list = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class ElementDictionary:
+    points: dict = dataclasses.field(default_factory=dict)  # id -> np.ndarray (3,)
+    plates: dict = dataclasses.field(default_factory=dict)  # id -> Plate
+    rods: dict = dataclasses.field(default_factory=dict)  # id -> Rod
+    response_points: dict = dataclasses.field(default_factory=dict)  # id -> np.ndarray (3,)
+    hints: MeshHints = dataclasses.field(default_factory=MeshHints)
+    tolerance: float = DEFAULT_TOLERANCE
+    units: str = "mm"
+    name: str = ""
+
+    def corner_array(self, plate):
+        return np.array([self.points[c] for c in plate.corners], dtype=float)
+
+    def rod_array(self, rod):
+        return np.array([self.points[e] for e in rod.ends], dtype=float)
+
+    def plate_frame(self, plate):
+        """The local frame of DOMAIN.md: origin at corner 0, x to corner 1, y towards the last."""
+        return frame_of(self.corner_array(plate))
+
+    def plate_area(self, plate):
+        """Analytic area: outline (projected on the plate plane) minus openings."""
+        corners = self.corner_array(plate)
+        frame = self.plate_frame(plate)
+        gross = polygon_area(corners, frame)
+        return gross - sum(opening_area(o, frame) for o in plate.openings)
+
+    def is_warped(self, plate):
+        return warp_of(self.corner_array(plate)) > WARP_TOLERANCE
+
+    def counts(self):
+        webs = [p for p in self.plates.values() if p.kind == "web"]
+        return {
+            "points": len(self.points),
+            "plates": len(self.plates),
+            "webs": len(webs),
+            "openings": sum(len(p.openings) for p in self.plates.values()),
+            "plates_with_openings": sum(1 for p in self.plates.values() if p.openings),
+            "rods": len(self.rods),
+            "stiffeners": sum(1 for r in self.rods.values() if r.kind == "stiffener"),
+            "response_points": len(self.response_points),
+        }
+
+    def bounding_box(self):
+        xyz = np.array(list(self.points.values()) or [[0.0, 0.0, 0.0]], dtype=float)
+        return xyz.min(axis=0), xyz.max(axis=0)
+
+
+def frame_of(corners):
+    origin = corners[0]
+    ex = corners[1] - origin
+    ex = ex / np.linalg.norm(ex)
+    ey = corners[-1] - origin
+    ey = ey - np.dot(ey, ex) * ex
+    ey = ey / np.linalg.norm(ey)
+    return origin, ex, ey
+
+
+def polygon_area(corners, frame):
+    origin, ex, ey = frame
+    u = (corners - origin) @ ex
+    v = (corners - origin) @ ey
+    return 0.5 * abs(float(np.dot(u, np.roll(v, -1)) - np.dot(v, np.roll(u, -1))))
+
+
+def opening_area(opening, frame):
+    if isinstance(opening, ParametricOpening):
+        return opening.area()
+    return opening.area(frame)
+
+
+def warp_of(corners):
+    """Largest distance of a corner from the best-fit plane, relative to the plate's size."""
+    if len(corners) < 4:
+        return 0.0
+    centred = corners - corners.mean(axis=0)
+    size = float(np.max(np.linalg.norm(centred, axis=1)))
+    if size == 0.0:
+        return 0.0
+    _, s, vt = np.linalg.svd(centred)
+    return float(np.max(np.abs(centred @ vt[2]))) / size
+
+
+def web_ratio(corners):
+    """Long side over short side of a plate's bounding rectangle in its own plane."""
+    frame = frame_of(corners)
+    origin, ex, ey = frame
+    u = (corners - origin) @ ex
+    v = (corners - origin) @ ey
+    width, height = float(np.ptp(u)), float(np.ptp(v))
+    short = min(width, height)
+    return math.inf if short == 0.0 else max(width, height) / short

@@ -1,0 +1,395 @@
+"""Element-dictionary files: the reference JSON format (../shared/reference/README.md) and the
+project's native format, which keeps everything (kinds, thickness of every plate, sections, units,
+tolerance, a version).
+
+Readers check structure (unknown keys, wrong types, duplicate ids) and name the entry at fault;
+the geometric checks are validation.py's.
+"""
+
+import json
+import math
+
+import numpy as np
+
+from .dictionary import DEFAULT_TOLERANCE
+from .dictionary import DictionaryError
+from .dictionary import ElementDictionary
+from .dictionary import MeshHints
+from .dictionary import OutlineOpening
+from .dictionary import ParametricOpening
+from .dictionary import Plate
+from .dictionary import Rod
+from .dictionary import Segment
+
+NATIVE_FORMAT = "freecad-shipmesh"
+NATIVE_VERSION = 1
+REFERENCE_KEYS = {
+    "Points",
+    "Edges",
+    "Stiffeners",
+    "Surfaces",
+    "WebSurfaces",
+    "SurfacesWithHoles",
+    "PointsForResponse",
+    "MeshMinSize",
+    "MeshMaxSize",
+    "DistancesForMeshSize",
+}
+HOLE_KEYS = {"x", "y", "phi", "a", "b", "r"}
+SURFACE_WITH_HOLES_KEYS = {"id", "thickness", "noneWebFlange", "nodesId", "holes"}
+KIND_FROM_REFERENCE = {None: "plate", "Web": "web", "Flange": "flange"}
+KIND_TO_REFERENCE = {v: k for k, v in KIND_FROM_REFERENCE.items()}
+
+
+def _pairs_no_duplicates(pairs):
+    seen = {}
+    for key, value in pairs:
+        if key in seen:
+            raise DictionaryError("duplicate id {!r}".format(key))
+        seen[key] = value
+    return seen
+
+
+def _parse_json(text, source):
+    try:
+        return json.loads(text, object_pairs_hook=_pairs_no_duplicates)
+    except json.JSONDecodeError as exc:
+        raise DictionaryError("{}: not valid JSON: {}".format(source, exc)) from None
+    except DictionaryError as exc:
+        raise DictionaryError("{}: {}".format(source, exc)) from None
+
+
+def _number(value, where):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DictionaryError("{}: expected a number, got {!r}".format(where, value))
+    return float(value)
+
+
+def _xyz(value, where):
+    if not isinstance(value, list) or len(value) != 3:
+        raise DictionaryError("{}: expected [x, y, z], got {!r}".format(where, value))
+    return np.array([_number(v, where) for v in value], dtype=float)
+
+
+def _mapping(data, key, where):
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise DictionaryError("{}: {} must be an object of id -> value".format(where, key))
+    return value
+
+
+def _id_list(value, where):
+    if not isinstance(value, list):
+        raise DictionaryError("{}: expected a list of point ids, got {!r}".format(where, value))
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, str)):
+            raise DictionaryError("{}: point id {!r} is not an integer or string".format(where, v))
+        out.append(str(v))
+    return out
+
+
+def _unknown(keys, allowed, where):
+    extra = sorted(set(keys) - set(allowed))
+    if extra:
+        raise DictionaryError("{}: unknown key {}".format(where, ", ".join(map(repr, extra))))
+
+
+def read_reference(data, name=""):
+    """Element dictionary from the reference format (a parsed JSON object)."""
+    if not isinstance(data, dict):
+        raise DictionaryError("{}: the top level must be an object".format(name or "input"))
+    _unknown(data.keys(), REFERENCE_KEYS, name or "input")
+    d = ElementDictionary(name=name)
+    for pid, xyz in _mapping(data, "Points", "Points").items():
+        d.points[pid] = _xyz(xyz, "point {}".format(pid))
+    webs = set(_mapping(data, "WebSurfaces", "WebSurfaces"))
+    for sid, corners in _mapping(data, "Surfaces", "Surfaces").items():
+        kind = "web" if sid in webs else "plate"
+        d.plates[sid] = Plate(sid, _id_list(corners, "plate {}".format(sid)), kind=kind)
+    for sid, corners in _mapping(data, "WebSurfaces", "WebSurfaces").items():
+        ids = _id_list(corners, "web {}".format(sid))
+        if sid not in d.plates:
+            d.plates[sid] = Plate(sid, ids, kind="web")
+        elif d.plates[sid].corners != ids:
+            raise DictionaryError("web {}: duplicate id with other corners than plate {}".format(
+                sid, sid))
+    for sid, entry in _mapping(data, "SurfacesWithHoles", "SurfacesWithHoles").items():
+        where = "plate {}".format(sid)
+        if not isinstance(entry, dict):
+            raise DictionaryError("{}: expected an object, got {!r}".format(where, entry))
+        _unknown(entry.keys(), SURFACE_WITH_HOLES_KEYS, where)
+        corners = _id_list(entry.get("nodesId", []), where)
+        kind_name = entry.get("noneWebFlange")
+        if kind_name not in KIND_FROM_REFERENCE:
+            raise DictionaryError("{}: noneWebFlange {!r} is not null, Web or Flange".format(
+                where, kind_name))
+        thickness = entry.get("thickness")
+        thickness = None if thickness is None else _number(thickness, where + " thickness")
+        holes = entry.get("holes", [])
+        if not isinstance(holes, list):
+            raise DictionaryError("{}: holes must be a list".format(where))
+        openings = []
+        for k, hole in enumerate(holes):
+            hw = "{} opening {}".format(where, k + 1)
+            if not isinstance(hole, dict):
+                raise DictionaryError("{}: expected an object, got {!r}".format(hw, hole))
+            _unknown(hole.keys(), HOLE_KEYS, hw)
+            missing = HOLE_KEYS - set(hole) - {"phi", "a", "b", "r"}
+            if missing:
+                raise DictionaryError("{}: missing {}".format(hw, ", ".join(sorted(missing))))
+            openings.append(ParametricOpening(**{k2: _number(v, hw + " " + k2)
+                                                 for k2, v in hole.items()}))
+        if sid in d.plates and d.plates[sid].corners != corners:
+            raise DictionaryError(
+                "{}: duplicate id (listed in Surfaces with other corners)".format(where))
+        kind = KIND_FROM_REFERENCE[kind_name]
+        if sid in webs:
+            kind = "web"
+        d.plates[sid] = Plate(sid, corners, kind=kind, thickness=thickness, openings=openings)
+    taken = set(d.plates)
+    for key, kind in (("Edges", "edge"), ("Stiffeners", "stiffener")):
+        for rid, ends in _mapping(data, key, key).items():
+            where = "{} {}".format(kind, rid)
+            if rid in d.rods:
+                raise DictionaryError("{}: duplicate id (also an edge)".format(where))
+            d.rods[rid] = Rod(rid, tuple(_id_list(ends, where)), kind=kind)
+    del taken
+    for pid, xyz in _mapping(data, "PointsForResponse", "PointsForResponse").items():
+        d.response_points[pid] = _xyz(xyz, "response point {}".format(pid))
+    hints = MeshHints()
+    if data.get("MeshMinSize") is not None:
+        hints.min_size = _number(data["MeshMinSize"], "MeshMinSize")
+    if data.get("MeshMaxSize") is not None:
+        hints.max_size = _number(data["MeshMaxSize"], "MeshMaxSize")
+    distances = data.get("DistancesForMeshSize", [])
+    if not isinstance(distances, list):
+        raise DictionaryError("DistancesForMeshSize: expected a list of lengths")
+    hints.web_heights = [_number(v, "DistancesForMeshSize") for v in distances]
+    d.hints = hints
+    return d
+
+
+def write_reference(d):
+    """The reference format as a JSON-ready object. Openings must be parametric; plate
+    thickness survives only on plates with openings (the format has no other place for it)."""
+    out = {k: {} for k in ("Points", "Edges", "Stiffeners", "Surfaces", "WebSurfaces",
+                           "SurfacesWithHoles", "PointsForResponse")}
+    for pid, xyz in d.points.items():
+        out["Points"][pid] = [float(v) for v in xyz]
+    for plate in d.plates.values():
+        corners = [_int_or_str(c) for c in plate.corners]
+        if plate.openings:
+            holes = []
+            for o in plate.openings:
+                if not isinstance(o, ParametricOpening):
+                    raise DictionaryError(
+                        "plate {}: an outline opening has no place in the reference format; "
+                        "use the native format".format(plate.id))
+                holes.append({"x": o.x, "y": o.y, "phi": o.phi, "a": o.a, "b": o.b, "r": o.r})
+            out["SurfacesWithHoles"][plate.id] = {
+                "id": _int_or_str(plate.id),
+                "thickness": plate.thickness,
+                "noneWebFlange": KIND_TO_REFERENCE[plate.kind],
+                "nodesId": corners,
+                "holes": holes,
+            }
+            if plate.kind == "web":
+                out["WebSurfaces"][plate.id] = corners
+        else:
+            out["Surfaces"][plate.id] = corners
+            if plate.kind == "web":
+                out["WebSurfaces"][plate.id] = corners
+    for rod in d.rods.values():
+        key = "Stiffeners" if rod.kind == "stiffener" else "Edges"
+        out[key][rod.id] = [_int_or_str(e) for e in rod.ends]
+    for pid, xyz in d.response_points.items():
+        out["PointsForResponse"][pid] = [float(v) for v in xyz]
+    out["MeshMinSize"] = d.hints.min_size
+    out["MeshMaxSize"] = d.hints.max_size
+    out["DistancesForMeshSize"] = list(d.hints.web_heights)
+    return out
+
+
+def _int_or_str(value):
+    try:
+        return int(value)
+    except ValueError:
+        return value
+
+
+def _segment_to_json(seg):
+    return {"kind": seg.kind, "points": [list(map(float, p)) for p in seg.points]}
+
+
+def _segment_from_json(entry, where):
+    if not isinstance(entry, dict):
+        raise DictionaryError("{}: expected a segment object".format(where))
+    _unknown(entry.keys(), {"kind", "points"}, where)
+    kind = entry.get("kind")
+    if kind not in ("line", "arc"):
+        raise DictionaryError("{}: segment kind {!r} is not line or arc".format(where, kind))
+    pts = entry.get("points")
+    if not isinstance(pts, list) or len(pts) != (2 if kind == "line" else 3):
+        raise DictionaryError("{}: a {} needs {} points".format(where, kind,
+                                                                2 if kind == "line" else 3))
+    return Segment(kind, tuple(tuple(_xyz(p, where)) for p in pts))
+
+
+def write_native(d):
+    """The native format as a JSON-ready object."""
+    plates = []
+    for p in d.plates.values():
+        openings = []
+        for o in p.openings:
+            if isinstance(o, ParametricOpening):
+                openings.append({"type": "parametric", "x": o.x, "y": o.y, "phi": o.phi,
+                                 "a": o.a, "b": o.b, "r": o.r})
+            else:
+                openings.append({"type": "outline",
+                                 "segments": [_segment_to_json(s) for s in o.outline]})
+        entry = {"id": p.id, "kind": p.kind, "thickness": p.thickness, "corners": p.corners,
+                 "openings": openings}
+        if p.strip_of is not None:
+            entry["strip_of"] = p.strip_of
+        plates.append(entry)
+    rods = []
+    for r in d.rods.values():
+        entry = {"id": r.id, "kind": r.kind, "ends": list(r.ends)}
+        if r.section is not None:
+            entry["section"] = dict(r.section)
+        rods.append(entry)
+    return {
+        "format": NATIVE_FORMAT,
+        "version": NATIVE_VERSION,
+        "name": d.name,
+        "units": d.units,
+        "tolerance": d.tolerance,
+        "points": {pid: [float(v) for v in xyz] for pid, xyz in d.points.items()},
+        "plates": plates,
+        "rods": rods,
+        "response_points": {pid: [float(v) for v in xyz]
+                            for pid, xyz in d.response_points.items()},
+        "mesh_hints": {"min_size": d.hints.min_size, "max_size": d.hints.max_size,
+                       "web_heights": list(d.hints.web_heights)},
+    }
+
+
+NATIVE_KEYS = {"format", "version", "name", "units", "tolerance", "points", "plates", "rods",
+               "response_points", "mesh_hints"}
+
+
+def _check_type(value, kinds, where):
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        raise DictionaryError("{}: wrong type {} ({!r})".format(where, type(value).__name__,
+                                                                value))
+    return value
+
+
+def read_native(data):
+    if not isinstance(data, dict) or data.get("format") != NATIVE_FORMAT:
+        raise DictionaryError("input: not a {} file".format(NATIVE_FORMAT))
+    _unknown(data.keys(), NATIVE_KEYS, "input")
+    version = data.get("version")
+    if version != NATIVE_VERSION:
+        raise DictionaryError("input: format version {!r} is not {}".format(version,
+                                                                            NATIVE_VERSION))
+    units = data.get("units", "mm")
+    if units != "mm":
+        raise DictionaryError("input: units {!r} are not supported (mm only)".format(units))
+    d = ElementDictionary(name=_check_type(data.get("name", ""), str, "name"))
+    tol = data.get("tolerance", DEFAULT_TOLERANCE)
+    d.tolerance = _number(tol, "tolerance")
+    for pid, xyz in _check_type(data.get("points", {}), dict, "points").items():
+        d.points[pid] = _xyz(xyz, "point {}".format(pid))
+    for k, entry in enumerate(_check_type(data.get("plates", []), list, "plates")):
+        where = "plates[{}]".format(k)
+        _check_type(entry, dict, where)
+        _unknown(entry.keys(), {"id", "kind", "thickness", "corners", "openings", "strip_of"},
+                 where)
+        pid = str(_check_type(entry.get("id"), (str, int), where + " id"))
+        where = "plate {}".format(pid)
+        if pid in d.plates:
+            raise DictionaryError("{}: duplicate id".format(where))
+        thickness = entry.get("thickness")
+        thickness = None if thickness is None else _number(thickness, where + " thickness")
+        openings = []
+        for j, o in enumerate(_check_type(entry.get("openings", []), list, where + " openings")):
+            ow = "{} opening {}".format(where, j + 1)
+            _check_type(o, dict, ow)
+            if o.get("type") == "parametric":
+                _unknown(o.keys(), HOLE_KEYS | {"type"}, ow)
+                openings.append(ParametricOpening(**{key: _number(v, ow + " " + key)
+                                                     for key, v in o.items() if key != "type"}))
+            elif o.get("type") == "outline":
+                _unknown(o.keys(), {"type", "segments"}, ow)
+                segs = [_segment_from_json(s, ow)
+                        for s in _check_type(o.get("segments"), list, ow + " segments")]
+                openings.append(OutlineOpening(segs))
+            else:
+                raise DictionaryError("{}: type {!r} is not parametric or outline".format(
+                    ow, o.get("type")))
+        strip_of = entry.get("strip_of")
+        d.plates[pid] = Plate(
+            pid,
+            _id_list(entry.get("corners"), where),
+            kind=_check_type(entry.get("kind", "plate"), str, where + " kind"),
+            thickness=thickness,
+            openings=openings,
+            strip_of=None if strip_of is None else str(strip_of),
+        )
+    for k, entry in enumerate(_check_type(data.get("rods", []), list, "rods")):
+        where = "rods[{}]".format(k)
+        _check_type(entry, dict, where)
+        _unknown(entry.keys(), {"id", "kind", "ends", "section"}, where)
+        rid = str(_check_type(entry.get("id"), (str, int), where + " id"))
+        where = "rod {}".format(rid)
+        if rid in d.rods:
+            raise DictionaryError("{}: duplicate id".format(where))
+        section = entry.get("section")
+        if section is not None:
+            _check_type(section, dict, where + " section")
+            _unknown(section.keys(), {"area", "iy", "iz", "j", "name"}, where + " section")
+        d.rods[rid] = Rod(rid, tuple(_id_list(entry.get("ends"), where)),
+                          kind=_check_type(entry.get("kind", "stiffener"), str, where + " kind"),
+                          section=section)
+    for pid, xyz in _check_type(data.get("response_points", {}), dict,
+                                "response_points").items():
+        d.response_points[pid] = _xyz(xyz, "response point {}".format(pid))
+    hints = _check_type(data.get("mesh_hints", {}), dict, "mesh_hints")
+    _unknown(hints.keys(), {"min_size", "max_size", "web_heights"}, "mesh_hints")
+    d.hints = MeshHints(
+        min_size=None if hints.get("min_size") is None else _number(hints["min_size"],
+                                                                    "min_size"),
+        max_size=None if hints.get("max_size") is None else _number(hints["max_size"],
+                                                                    "max_size"),
+        web_heights=[_number(v, "web_heights")
+                     for v in _check_type(hints.get("web_heights", []), list, "web_heights")],
+    )
+    return d
+
+
+def loads(text, name=""):
+    """Element dictionary from JSON text in either format (detected by its keys)."""
+    data = _parse_json(text, name or "input")
+    if isinstance(data, dict) and data.get("format") == NATIVE_FORMAT:
+        return read_native(data)
+    return read_reference(data, name=name)
+
+
+def load(path):
+    import os
+
+    with open(path, encoding="utf-8") as handle:
+        text = handle.read()
+    return loads(text, name=os.path.splitext(os.path.basename(str(path)))[0])
+
+
+def dump(d, path, native=True):
+    data = write_native(d) if native else write_reference(d)
+    with open(path, "w", encoding="utf-8") as handle:
+        json.dump(data, handle, indent=1, allow_nan=False)
+
+
+def is_finite_number(value):
+    return isinstance(value, (int, float)) and math.isfinite(value)
