@@ -1,0 +1,50 @@
+"""Every choice of the pipeline, with its documented default. The report records the values used.
+
+Defaults are the best measured on the reference files (see README's benchmark table); each field's
+comment says what it does. The CLI (bin/shipmesh) and the GUI task panel expose the same fields.
+"""
+
+import dataclasses
+
+
+@dataclasses.dataclass
+class MeshOptions:
+    # Geometry refinement
+    tolerance: float = None  # mm, fuzzy Boolean value; None: the dictionary's (default 1 mm)
+    web_strips: int = 4  # strips a web is split into along its length (DOMAIN.md: 4)
+    web_ratio: float = 4.0  # long/short side above which a plate without a kind is a web
+    virtual_stiffeners: bool = True  # lines across a web beside each opening
+    # Sizing (mm); None: derived from the web heights as DOMAIN.md says
+    min_size: float = None
+    max_size: float = None
+    size_factor: float = 1.0  # multiplies the derived sizes
+    # Gmsh
+    algorithm: str = "frontal-quad"  # frontal-quad | frontal | delaunay | meshadapt | quasi-quad
+    recombination: str = "blossom"  # blossom | blossom-full-quad | simple | simple-full-quad | none
+    transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
+    smoothing: int = 5  # Laplacian smoothing passes (Mesh.Smoothing)
+    optimize: str = "none"  # post optimisation passes: none | laplace2d | relocate2d
+    refinement_sequence: bool = False  # try boundary-controlled refinements, keep the best
+    processes: int = 2  # separate Gmsh processes meshing parts of the model (1: in process)
+    # Quality
+    degenerate_angle: float = 20.0  # degrees: a triangle with an angle below this is degenerate
+    degenerate_ratio: float = 0.1  # shortest/longest edge below this makes a triangle degenerate
+    # Outputs
+    formats: tuple = ("msh",)  # msh | bdf | inp | unv
+    render: bool = True  # report.html carries a rendered view of the mesh
+
+    def to_dict(self):
+        data = dataclasses.asdict(self)
+        data["formats"] = list(self.formats)
+        return data
+
+    @classmethod
+    def from_dict(cls, data):
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - fields
+        if unknown:
+            raise ValueError("unknown mesh option {}".format(", ".join(sorted(unknown))))
+        values = dict(data)
+        if "formats" in values:
+            values["formats"] = tuple(values["formats"])
+        return cls(**values)
