@@ -1,0 +1,410 @@
+"""Geometry refinement in FreeCAD's OpenCASCADE: one fuzzy general fuse of all plates, rods, web
+strip lines, virtual stiffeners and response points, so that every intersection, stiffener and
+response point becomes a shared vertex or edge of a conforming compound (DOMAIN.md).
+
+Provenance comes from the fuse's own history (the pieces of each input), never from geometry
+guesses: each result face knows its plate, each result edge its rod or its role.
+"""
+
+import time
+
+import numpy as np
+
+from ..freecad_path import ensure_freecad
+
+ensure_freecad()
+
+import FreeCAD  # noqa: E402
+import Part  # noqa: E402
+
+from ..core.dictionary import DictionaryError  # noqa: E402
+from ..core.dictionary import frame_of  # noqa: E402
+from ..core.options import MeshOptions  # noqa: E402
+from ..core.refined import RefinedStructure  # noqa: E402
+from . import shapes  # noqa: E402
+
+CONFLICT_FRACTION = 0.25  # a strip line closer than this many strip widths to an opening is cut
+MERGE_FRACTION = 0.5  # virtual stiffeners closer than this many strip widths are merged
+
+
+def _vec(p):
+    return FreeCAD.Vector(float(p[0]), float(p[1]), float(p[2]))
+
+
+def _key(shape):
+    return shape.hashCode()
+
+
+class WebSplit:
+    """The lines that split one web: strip lines along its length and virtual stiffeners across
+    it beside each opening. Built in the web's own frame (u along its length, v across)."""
+
+    def __init__(self, dictionary, plate, strips, covered_by=()):
+        corners = dictionary.corner_array(plate)
+        origin, ex, ey = frame_of(corners)
+        uv = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
+        if np.ptp(uv[:, 1]) > np.ptp(uv[:, 0]):
+            ex, ey = ey, ex
+            uv = uv[:, ::-1]
+        self.origin, self.ex, self.ey = origin, ex, ey
+        self.u0, self.v0 = uv.min(axis=0)
+        self.u1, self.v1 = uv.max(axis=0)
+        self.height = self.v1 - self.v0
+        self.strip_width = self.height / strips
+        self.rectangular = self._is_box(uv)
+        self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
+        self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
+        self.replaced = []
+        if covered_by:
+            self._take_levels(dictionary, covered_by)
+
+    def covers(self, dictionary, other, tol):
+        """True when plate `other` lies in this web's plane and inside its outline box."""
+        c = dictionary.corner_array(other)
+        normal = np.cross(self.ex, self.ey)
+        if np.max(np.abs((c - self.origin) @ normal)) > tol:
+            return False
+        u = (c - self.origin) @ self.ex
+        v = (c - self.origin) @ self.ey
+        return bool(np.all((u > self.u0 - tol) & (u < self.u1 + tol) & (v > self.v0 - tol)
+                           & (v < self.v1 + tol)))
+
+    def _take_levels(self, dictionary, strips):
+        """Strip lines where the dictionary's own strips of this web put them."""
+        span = self.v1 - self.v0
+        levels = set()
+        for other in strips:
+            c = dictionary.corner_array(other)
+            for v in (c - self.origin) @ self.ey:
+                if self.v0 + 1e-3 * span < v < self.v1 - 1e-3 * span:
+                    levels.add(round(float(v), 6))
+        if levels:
+            self.levels = sorted(levels)
+            widths = np.diff([self.v0] + self.levels + [self.v1])
+            self.strip_width = float(np.mean(widths))
+        self.replaced = [other.id for other in strips]
+
+    def _is_box(self, uv):
+        tol = 1e-6 * max(self.u1 - self.u0, self.v1 - self.v0)
+        on_u = np.isclose(uv[:, 0], self.u0, atol=tol) | np.isclose(uv[:, 0], self.u1, atol=tol)
+        on_v = np.isclose(uv[:, 1], self.v0, atol=tol) | np.isclose(uv[:, 1], self.v1, atol=tol)
+        return len(uv) == 4 and bool(np.all(on_u & on_v))
+
+    def _opening_box(self, dictionary, plate, opening):
+        from ..core.validation import _sample
+
+        frame = dictionary.plate_frame(plate)
+        pts = np.vstack([_sample(s, 32) for s in opening.segments(frame)])
+        u = (pts - self.origin) @ self.ex
+        v = (pts - self.origin) @ self.ey
+        return u.min(), u.max(), v.min(), v.max()
+
+    def virtual_positions(self):
+        """u of each virtual stiffener: one strip width beside each opening, merged when close,
+        dropped where it would cross another opening or lie on the web's end."""
+        margin = self.strip_width
+        raw = []
+        for umin, umax, _, _ in self.opening_boxes:
+            raw += [umin - margin, umax + margin]
+        raw.sort()
+        merged = []
+        for u in raw:
+            if merged and u - merged[-1][-1] < MERGE_FRACTION * margin:
+                merged[-1].append(u)
+            else:
+                merged.append([u])
+        out = []
+        for group in merged:
+            u = float(np.mean(group))
+            if u - self.u0 < MERGE_FRACTION * margin or self.u1 - u < MERGE_FRACTION * margin:
+                continue
+            clear = CONFLICT_FRACTION * margin
+            if any(umin - clear < u < umax + clear for umin, umax, _, _ in self.opening_boxes):
+                continue
+            out.append(u)
+        return out
+
+    def strip_intervals(self, level):
+        """u intervals of a strip line at v = level, cut where it would meet an opening."""
+        clear = CONFLICT_FRACTION * self.strip_width
+        blocked = []
+        for umin, umax, vmin, vmax in self.opening_boxes:
+            if vmin - clear < level < vmax + clear:
+                blocked.append((umin - self.strip_width, umax + self.strip_width))
+        blocked.sort()
+        intervals, start = [], self.u0
+        for b0, b1 in blocked:
+            if b0 > start:
+                intervals.append((start, b0))
+            start = max(start, b1)
+        if start < self.u1:
+            intervals.append((start, self.u1))
+        return [(a, b) for a, b in intervals if b - a > 1e-6 * (self.u1 - self.u0)]
+
+    def point(self, u, v):
+        return _vec(self.origin + u * self.ex + v * self.ey)
+
+    def lines(self, face):
+        """(role, edge) for every split line, clipped to the web's face."""
+        out = []
+        for level in self.levels:
+            for a, b in self.strip_intervals(level):
+                out.append(("strip", Part.LineSegment(self.point(a, level),
+                                                      self.point(b, level)).toShape()))
+        for u in self.virtual_positions():
+            out.append(("virtual", Part.LineSegment(self.point(u, self.v0),
+                                                    self.point(u, self.v1)).toShape()))
+        if self.rectangular:
+            return out
+        clipped = []
+        for role, edge in out:
+            for piece in edge.common(face).Edges:
+                clipped.append((role, piece))
+        return clipped
+
+
+def _is_strip(plate):
+    return plate.strip_of is not None
+
+
+def sizing(dictionary, webs, options):
+    """Element size bounds of DOMAIN.md: the mean strip width is the minimum size, 1.5 times
+    that the maximum. Strip widths come from the dictionary's hints, else from the webs."""
+    widths = list(dictionary.hints.strip_widths)
+    if not widths and dictionary.hints.web_heights:
+        widths = [h / options.web_strips for h in dictionary.hints.web_heights]
+    if not widths:
+        widths = [split.strip_width for split in webs.values()]
+    if not widths:
+        for plate in dictionary.plates.values():
+            if plate.kind == "web":
+                c = dictionary.corner_array(plate)
+                origin, ex, ey = frame_of(c)
+                widths.append(min(np.ptp((c - origin) @ ex), np.ptp((c - origin) @ ey)))
+    if widths:
+        min_size = 0.5 * (min(widths) + max(widths))
+    else:
+        lo, hi = dictionary.bounding_box()
+        min_size = float(np.max(hi - lo)) / 50.0
+    min_size = (options.min_size or min_size) * options.size_factor
+    max_size = (options.max_size or 1.5 * min_size / options.size_factor) * options.size_factor
+    return float(min_size), float(max(max_size, min_size))
+
+
+def _report_overlaps(face_plates, faces):
+    pairs = {}
+    for plates, face in zip(face_plates, faces):
+        if len(plates) > 1:
+            key = tuple(plates)
+            pairs[key] = pairs.get(key, 0.0) + face.Area
+    return [{"plates": list(k), "area": round(v, 3), "meshed_as": k[0]}
+            for k, v in sorted(pairs.items(), key=lambda kv: -kv[1])]
+
+
+def refine(dictionary, options=None, progress=None):
+    """Fuse the structure and return a RefinedStructure (BREP plus provenance tables)."""
+    options = options or MeshOptions()
+    tol = dictionary.tolerance if options.tolerance is None else options.tolerance
+    say = progress or (lambda fraction, message: None)
+    t0 = time.perf_counter()
+    plate_ids = list(dictionary.plates)
+    faces = []
+    for pid in plate_ids:
+        faces.append(shapes.plate_face(dictionary, dictionary.plates[pid]))
+    say(0.15, "{} plate faces built".format(len(faces)))
+    webs = {}
+    lines = []
+    replaced = set()
+    if options.web_strips > 1:
+        strips = [p for p in dictionary.plates.values() if p.kind == "web" and _is_strip(p)]
+        for pid, face in zip(plate_ids, faces):
+            plate = dictionary.plates[pid]
+            if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
+                continue
+            split = WebSplit(dictionary, plate, options.web_strips)
+            covered = [p for p in strips if p.id not in replaced and split.covers(dictionary, p,
+                                                                                    tol)]
+            if covered:
+                split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
+                replaced.update(split.replaced)
+            webs[pid] = split
+            for role, edge in split.lines(face):
+                if role == "virtual" and not options.virtual_stiffeners:
+                    continue
+                lines.append((pid, role, edge))
+    if replaced:
+        keep = [k for k, pid in enumerate(plate_ids) if pid not in replaced]
+        plate_ids = [plate_ids[k] for k in keep]
+        faces = [faces[k] for k in keep]
+    holes = []
+    for pid in plate_ids:
+        plate = dictionary.plates[pid]
+        frame = dictionary.plate_frame(plate)
+        for k, opening in enumerate(plate.openings):
+            wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
+            holes.append(("{} opening {}".format(pid, k + 1), Part.Face(wire)))
+    rod_ids = list(dictionary.rods)
+    rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in rod_ids]
+    point_ids = list(dictionary.response_points)
+    vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in point_ids]
+    inputs = faces + [e for _, _, e in lines] + rods + vertices + [f for _, f in holes]
+    if not faces:
+        raise DictionaryError("nothing to mesh: the dictionary has no plates")
+    say(0.25, "fusing {} plates, {} split lines, {} rods, {} response points (tolerance {} mm)"
+        .format(len(faces), len(lines), len(rods), len(vertices), tol))
+    t_fuse = time.perf_counter()
+    try:
+        result, pieces = inputs[0].generalFuse(inputs[1:], tol)
+    except Part.OCCError as exc:
+        raise DictionaryError("the general fuse failed: {}".format(exc)) from None
+    t_fuse = time.perf_counter() - t_fuse
+    say(0.8, "fused in {:.2f} s".format(t_fuse))
+    n_f, n_l, n_r = len(faces), len(lines), len(rods)
+    face_owner = {}
+    for i in range(n_f):
+        if not pieces[i]:
+            raise DictionaryError("plate {}: vanished in the fuse (smaller than the tolerance?)"
+                                  .format(plate_ids[i]))
+        for piece in pieces[i]:
+            for f in piece.Faces:
+                face_owner.setdefault(_key(f), []).append(plate_ids[i])
+    edge_owner = {}
+    for k in range(n_l):
+        for piece in pieces[n_f + k]:
+            for e in piece.Edges:
+                edge_owner.setdefault(_key(e), ("line", lines[k][1]))
+    for k in range(n_r):
+        for piece in pieces[n_f + n_l + k]:
+            for e in piece.Edges:
+                edge_owner[_key(e)] = ("rod", rod_ids[k])
+    in_opening = set()
+    first_hole = n_f + n_l + n_r + len(point_ids)
+    for k in range(len(holes)):
+        for piece in pieces[first_hole + k]:
+            in_opening.update(_key(f) for f in piece.Faces)
+    result_faces = [f for f in result.Faces if _key(f) not in in_opening]
+    if in_opening:
+        result = _compound_without(result, in_opening)
+    face_plates = []
+    for f in result_faces:
+        owners = face_owner.get(_key(f))
+        if not owners:
+            raise DictionaryError("the general fuse returned a face with no plate (at {})"
+                                  .format(tuple(round(c, 1) for c in f.CenterOfMass)))
+        face_plates.append(sorted(owners, key=lambda pid: -(dictionary.plates[pid].thickness
+                                                             or 0.0)))
+    result_edges = result.Edges
+    edge_rod, edge_role = [], []
+    for e in result_edges:
+        owner = edge_owner.get(_key(e))
+        if owner is None:
+            edge_rod.append(None)
+            edge_role.append("boundary")
+        elif owner[0] == "rod":
+            edge_rod.append(owner[1])
+            edge_role.append("rod")
+        else:
+            edge_rod.append(None)
+            edge_role.append(owner[1])
+    shared_vertices = {_key(v) for f in result_faces for v in f.Vertexes}
+    shared_vertices |= {_key(v) for e in result_edges for v in e.Vertexes}
+    imprinted = []
+    for k, pid in enumerate(point_ids):
+        piece_vertices = [v for piece in pieces[n_f + n_l + n_r + k] for v in piece.Vertexes]
+        if not piece_vertices or not any(_key(v) in shared_vertices for v in piece_vertices):
+            raise DictionaryError("response point {} at {} lies on no plate or rod".format(
+                pid, [round(float(c), 3) for c in dictionary.response_points[pid]]))
+        moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
+        imprinted.append({"point": pid, "moved": round(moved, 6)})
+    repairs = _repairs(dictionary, rod_ids, result, result_faces, tol)
+    min_size, max_size = sizing(dictionary, webs, options)
+    report = {
+        "tolerance": tol,
+        "plates": len(faces),
+        "faces": len(result_faces),
+        "edges": len(result_edges),
+        "vertices": len(result.Vertexes),
+        "webs_split": len(webs),
+        "strip_lines": sum(1 for _, role, _ in lines if role == "strip"),
+        "virtual_stiffeners": sum(1 for _, role, _ in lines if role == "virtual"),
+        "strips_replaced": sorted(replaced),
+        "opening_regions_removed": len(in_opening),
+        "overlaps": _report_overlaps(face_plates, result_faces),
+        "repairs": repairs,
+        "imprinted_points": imprinted,
+        "area_input": float(sum(f.Area for f in faces)),
+        "area_refined": float(sum(f.Area for f in result_faces)),
+        "min_size": min_size,
+        "max_size": max_size,
+        "time_fuse": t_fuse,
+        "time_total": time.perf_counter() - t0,
+    }
+    say(1.0, "refined: {} faces, {} edges, {} overlaps, {} repairs".format(
+        len(result_faces), len(result_edges), len(report["overlaps"]), len(repairs)))
+    return RefinedStructure(
+        brep=result.exportBrepToString(),
+        face_plate=[owners[0] for owners in face_plates],
+        face_centroids=[tuple(f.CenterOfMass) for f in result_faces],
+        face_areas=[f.Area for f in result_faces],
+        edge_rod=edge_rod,
+        edge_role=edge_role,
+        edge_centroids=[tuple(e.CenterOfMass) for e in result_edges],
+        edge_lengths=[e.Length for e in result_edges],
+        plate_kind={pid: p.kind for pid, p in dictionary.plates.items()},
+        plate_thickness={pid: p.thickness for pid, p in dictionary.plates.items()},
+        rod_kind={rid: r.kind for rid, r in dictionary.rods.items()},
+        response_points={pid: np.asarray(dictionary.response_points[pid], dtype=float)
+                         for pid in point_ids},
+        min_size=min_size,
+        max_size=max_size,
+        tolerance=tol,
+        report=report,
+    )
+
+
+def _compound_without(result, face_keys):
+    """The fused compound less the faces that fill openings (and what only they held)."""
+    faces = [f for f in result.Faces if _key(f) not in face_keys]
+    kept_edges = {_key(e) for f in faces for e in f.Edges}
+    loose = []
+    for child in result.childShapes():
+        if child.ShapeType in ("Edge", "Wire"):
+            loose += [e for e in child.Edges if _key(e) not in kept_edges]
+        elif child.ShapeType == "Vertex":
+            loose.append(child)
+    hole_edges = {_key(e) for f in result.Faces if _key(f) in face_keys for e in f.Edges}
+    loose = [s for s in loose if s.ShapeType == "Vertex" or _key(s) not in hole_edges
+             or _key(s) in kept_edges]
+    return Part.Compound(faces + loose)
+
+
+def _repairs(dictionary, rod_ids, result, result_faces, tol):
+    """Rod ends and plate corners that the fuzzy fuse moved (joined), and rod ends left short of
+    a plate by more than the tolerance but less than ten times it (not joined: reported)."""
+    repairs = []
+    coords = np.array([tuple(v.Point) for v in result.Vertexes]) if result.Vertexes else None
+    if coords is None:
+        return repairs
+    face_vertex_keys = {_key(v) for f in result_faces for v in f.Vertexes}
+    faces_only = Part.Compound(result_faces)
+    for pid, xyz in dictionary.points.items():
+        d = np.linalg.norm(coords - xyz, axis=1)
+        k = int(np.argmin(d))
+        if 1e-7 < d[k] <= tol * 1.0001:
+            repairs.append({"kind": "joined", "point": pid, "moved": round(float(d[k]), 6),
+                            "at": [round(float(c), 3) for c in coords[k]]})
+    for rid in rod_ids:
+        rod = dictionary.rods[rid]
+        for end in rod.ends:
+            xyz = dictionary.points[end]
+            d = np.linalg.norm(coords - xyz, axis=1)
+            k = int(np.argmin(d))
+            if _key(result.Vertexes[k]) in face_vertex_keys or d[k] > tol:
+                continue
+            gap = faces_only.distToShape(Part.Vertex(_vec(xyz)))[0]
+            if tol < gap <= 10.0 * max(tol, 1e-3):
+                repairs.append({"kind": "not joined", "rod": rid, "point": end,
+                                "gap": round(gap, 6), "tolerance": tol,
+                                "at": [round(float(c), 3) for c in xyz]})
+    return repairs
+
