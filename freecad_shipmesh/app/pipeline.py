@@ -1,0 +1,284 @@
+"""The headless run: input -> element dictionary -> refinement -> Gmsh -> indicators -> files.
+
+`bin/shipmesh` and the GUI's worker process both call `main`; the contract (arguments, outputs,
+progress lines, exit codes) is in docs/CONTRACTS.md.
+"""
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+import traceback
+
+from ..freecad_path import ensure_freecad
+
+ensure_freecad()
+
+from ..core import formats  # noqa: E402
+from ..core import validation  # noqa: E402
+from ..core.dictionary import DictionaryError  # noqa: E402
+from ..core.mesher import MeshingError  # noqa: E402
+from ..core.options import MeshOptions  # noqa: E402
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_MESH_FAILED = 0, 2, 3
+STAGES = ("load", "refine", "mesh", "quality", "report")
+STAGE_SPAN = {"load": (0.0, 0.1), "refine": (0.1, 0.35), "mesh": (0.35, 0.8),
+              "quality": (0.8, 0.9), "report": (0.9, 1.0)}
+
+
+class Progress:
+    """Progress on stderr: plain lines for people, or one JSON object a line for the GUI."""
+
+    def __init__(self, fmt="text", stream=None):
+        self.fmt = fmt
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+
+    def stage(self, stage):
+        lo, hi = STAGE_SPAN.get(stage, (0.0, 1.0))
+
+        def report(fraction, message):
+            self.emit(stage, lo + (hi - lo) * max(0.0, min(1.0, fraction)), message)
+
+        return report
+
+    def emit(self, stage, fraction, message):
+        if self.fmt == "json":
+            line = json.dumps({"stage": stage, "fraction": round(fraction, 4),
+                               "message": message})
+        else:
+            line = "[{:6.2f} s] {:8s} {:3.0f}%  {}".format(time.perf_counter() - self.t0, stage,
+                                                         100 * fraction, message)
+        print(line, file=self.stream, flush=True)
+
+
+def load_input(path, options=None, warnings=None):
+    """Element dictionary from a .json (reference or native), .FCStd or STEP file."""
+    ext = os.path.splitext(path)[1].lower()
+    if not os.path.exists(path):
+        raise DictionaryError("input {}: no such file".format(path))
+    if ext == ".json":
+        d = formats.load(path)
+    elif ext in (".fcstd", ".step", ".stp", ".brep", ".brp", ".iges", ".igs"):
+        from . import shapes
+
+        kwargs = {}
+        if options is not None:
+            kwargs["web_ratio"] = options.web_ratio
+        d = shapes.dictionary_from_document(path, warnings=warnings, **kwargs)
+    else:
+        raise DictionaryError("input {}: unknown type {} (json, FCStd, step)".format(path, ext))
+    if options is not None and options.tolerance is not None:
+        d.tolerance = options.tolerance
+    return d
+
+
+def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",)):
+    """Refine, mesh and measure a dictionary; returns (mesh, report dict, refined)."""
+    from ..core import mesher
+    from ..core import quality
+    from . import refine
+
+    progress = progress or Progress()
+    timings = {}
+    t = time.perf_counter()
+    refined = refine.refine(dictionary, options, progress.stage("refine"))
+    timings["refine"] = time.perf_counter() - t
+    t = time.perf_counter()
+    mesh, info = mesher.mesh_structure(refined, options, progress.stage("mesh"),
+                                       keep_model=outdir is not None and "msh" in formats_out)
+    if outdir is not None and "msh" in formats_out:
+        mesher.write_msh(os.path.join(outdir, "mesh.msh"))
+    timings["mesh"] = time.perf_counter() - t
+    say = progress.stage("quality")
+    t = time.perf_counter()
+    elements = quality.element_quality(mesh, options)
+    summary = quality.summary(mesh, elements, options)
+    checks = quality.check_conformity(mesh, dictionary.response_points, refined.tolerance,
+                                      elements)
+    timings["quality"] = time.perf_counter() - t
+    say(1.0, "{elements} elements, lambda {lambda:.1f}, xi {xi:.1f}, tau {tau:.1f}".format(
+        **{k: (summary[k] or 0) for k in ("elements", "lambda", "xi", "tau")}))
+    return mesh, {"summary": summary, "checks": checks, "timings": timings, "mesher": info,
+                  "refinement": refined.report, "elements": elements}, refined
+
+
+def run(input_path, outdir, options, progress=None, dictionary=None):
+    """The whole headless job; returns the report dict written to OUTDIR/report.json."""
+    from ..core import report as report_mod
+
+    progress = progress or Progress()
+    t0 = time.perf_counter()
+    os.makedirs(outdir, exist_ok=True)
+    say = progress.stage("load")
+    warnings = []
+    if dictionary is None:
+        dictionary = load_input(input_path, options, warnings)
+    warnings += validation.check(dictionary)
+    t_load = time.perf_counter() - t0
+    say(1.0, "{}: {} plates, {} rods, {} response points{}".format(
+        input_path, len(dictionary.plates), len(dictionary.rods),
+        len(dictionary.response_points),
+        ", {} warnings".format(len(warnings)) if warnings else ""))
+    mesh, result, refined = mesh_dictionary(dictionary, options, progress, outdir,
+                                            options.formats)
+    timings = dict(result["timings"], load=t_load)
+    say = progress.stage("report")
+    t = time.perf_counter()
+    mesh.save_npz(os.path.join(outdir, "mesh.npz"))
+    exports = {}
+    for fmt in options.formats:
+        if fmt == "msh":
+            exports[fmt] = "mesh.msh"
+            continue
+        from ..core import exports as exports_mod
+
+        path = os.path.join(outdir, "mesh." + fmt)
+        exports[fmt] = {"file": os.path.basename(path),
+                        "summary": exports_mod.export(mesh, path, dictionary=dictionary)}
+    extra = {"input": os.path.abspath(input_path) if input_path else None,
+             "warnings": warnings, "refinement": result["refinement"],
+             "mesher": result["mesher"], "exports": exports}
+    timings["total"] = time.perf_counter() - progress.t0
+    report_mod.write_report_html(os.path.join(outdir, "report.html"), mesh, result["elements"],
+                                 options=options, timings=timings, summary=result["summary"],
+                                 checks=result["checks"], source=input_path,
+                                 render=options.render)
+    timings["report"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - progress.t0
+    report = report_mod.write_report_json(os.path.join(outdir, "report.json"), result["summary"],
+                                          result["checks"], timings, options, extra)
+    say(1.0, "report written in {:.2f} s: {}".format(time.perf_counter() - t,
+                                                    os.path.join(outdir, "report.html")))
+    failed = [name for name, entry in result["checks"].items() if not entry["passed"]]
+    if failed:
+        raise ConformityError("conformity check failed: {}".format(", ".join(
+            "{} ({} found)".format(n, result["checks"][n]["count"]) for n in failed)), report)
+    return report
+
+
+class ConformityError(RuntimeError):
+    def __init__(self, message, report):
+        super().__init__(message)
+        self.report = report
+
+
+def _add_options(parser):
+    defaults = MeshOptions()
+    g = parser.add_argument_group("mesh options (defaults are the best measured)")
+    g.add_argument("--tolerance", type=float, help="fuzzy Boolean tolerance, mm (default: the "
+                   "dictionary's, 1 mm)")
+    g.add_argument("--min-size", type=float, help="minimum element size, mm (default: mean web "
+                   "strip width)")
+    g.add_argument("--max-size", type=float, help="maximum element size, mm (default: 1.5 x min)")
+    g.add_argument("--size-factor", type=float, default=defaults.size_factor,
+                   help="multiplies both sizes (default %(default)s)")
+    g.add_argument("--web-strips", type=int, default=defaults.web_strips,
+                   help="strips over a web's height (default %(default)s)")
+    g.add_argument("--web-ratio", type=float, default=defaults.web_ratio,
+                   help="long/short side above which a FreeCAD face is a web (default "
+                   "%(default)s)")
+    g.add_argument("--no-virtual-stiffeners", action="store_true",
+                   help="do not split webs beside openings")
+    g.add_argument("--algorithm", default=defaults.algorithm,
+                   choices=["frontal-quad", "frontal", "delaunay", "meshadapt", "quasi-quad",
+                            "automatic"], help="Gmsh 2D algorithm (default %(default)s)")
+    g.add_argument("--recombination", default=defaults.recombination,
+                   choices=["blossom", "blossom-full-quad", "simple", "simple-full-quad", "none"],
+                   help="triangle pairing into quads (default %(default)s)")
+    g.add_argument("--no-transfinite", action="store_true",
+                   help="no mapped meshing of rectangular faces")
+    g.add_argument("--smoothing", type=int, default=defaults.smoothing,
+                   help="smoothing passes (default %(default)s)")
+    g.add_argument("--optimize", default=defaults.optimize,
+                   choices=["none", "laplace2d", "relocate2d"],
+                   help="Gmsh optimisation pass after meshing (default %(default)s)")
+    g.add_argument("--degenerate-angle", type=float, default=defaults.degenerate_angle,
+                   help="a triangle with a smaller angle (degrees) is degenerate (default "
+                   "%(default)s)")
+    g.add_argument("--format", default=",".join(defaults.formats),
+                   help="comma-separated exports beside the report: msh,bdf,inp,unv (default "
+                   "%(default)s)")
+    g.add_argument("--no-render", action="store_true", help="no mesh picture in report.html")
+    parser.add_argument("--progress-format", choices=["text", "json"], default="text",
+                        help="stderr progress as text lines or one JSON object a line")
+
+
+def options_from_args(args):
+    formats_out = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    bad = [f for f in formats_out if f not in ("msh", "bdf", "inp", "unv")]
+    if bad:
+        raise DictionaryError("--format: unknown {}".format(", ".join(bad)))
+    return MeshOptions(
+        tolerance=args.tolerance, min_size=args.min_size, max_size=args.max_size,
+        size_factor=args.size_factor, web_strips=args.web_strips, web_ratio=args.web_ratio,
+        virtual_stiffeners=not args.no_virtual_stiffeners, algorithm=args.algorithm,
+        recombination=args.recombination, transfinite=not args.no_transfinite,
+        smoothing=args.smoothing, optimize=args.optimize,
+        degenerate_angle=args.degenerate_angle, formats=formats_out, render=not args.no_render)
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="shipmesh", description="Class-compliant quad-dominant shell meshes of ship "
+        "structures (FreeCAD + Gmsh).")
+    sub = parser.add_subparsers(dest="command", required=True)
+    mesh = sub.add_parser("mesh", help="mesh an element dictionary (.json), FreeCAD document "
+                          "(.FCStd) or STEP file")
+    mesh.add_argument("input")
+    mesh.add_argument("-o", "--outdir", required=True, help="folder for mesh.msh, report.json, "
+                      "report.html")
+    _add_options(mesh)
+    demo = sub.add_parser("demo", help="build the bundled sample ship section and mesh it")
+    demo.add_argument("-o", "--outdir", default="build/demo")
+    demo.add_argument("--elements", type=int, default=12000,
+                      help="about how many elements the sample should mesh into (2,000 to "
+                      "200,000; default %(default)s)")
+    _add_options(demo)
+    return parser
+
+
+def _summary_line(report):
+    return ("{elements} elements ({quads} quads, {triangles} triangles), {beams} beams; "
+            "eta_bar {eta_bar:.3f}, xi {xi:.1f}, tau {tau:.1f}, lambda {lambda:.1f}, "
+            "SICN {sicn:.3f}; {total:.2f} s".format(
+                total=report["timings"]["total"],
+                **{k: (report.get(k) or 0) for k in ("elements", "quads", "triangles", "beams",
+                                                      "eta_bar", "xi", "tau", "lambda",
+                                                      "sicn")}))
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    progress = Progress(args.progress_format)
+    try:
+        options = options_from_args(args)
+        if args.command == "demo":
+            from . import demo
+
+            report = demo.run_demo(args.outdir, options, args.elements, progress)
+        else:
+            report = run(args.input, args.outdir, options, progress)
+    except DictionaryError as exc:
+        progress.emit("error", 1.0, "bad input: {}".format(exc))
+        return EXIT_BAD_INPUT
+    except ConformityError as exc:
+        progress.emit("error", 1.0, "meshing failed: {}".format(exc))
+        return EXIT_MESH_FAILED
+    except MeshingError as exc:
+        progress.emit("error", 1.0, "meshing failed: {}".format(exc))
+        return EXIT_MESH_FAILED
+    except Exception as exc:  # noqa: B902 - any other failure is a meshing failure, with its trace
+        progress.emit("error", 1.0, "meshing failed: {}: {}\n{}".format(
+            type(exc).__name__, exc, traceback.format_exc()))
+        return EXIT_MESH_FAILED
+    progress.emit("done", 1.0, _summary_line(report))
+    print(os.path.join(args.outdir, "report.html"))
+    return EXIT_OK
+
+
+def as_dict(options):
+    return dataclasses.asdict(options)

@@ -1,0 +1,481 @@
+"""The Gmsh stage: a refined structure (BREP + provenance) in, a ShellMesh out.
+
+What makes the mesh class-compliant and fast:
+- Rectangular faces (4 straight sides meeting near 90 degrees, however many curves a side is made
+  of) are meshed as mapped (transfinite) grids: perfect quads, no recombination cost. The number
+  of segments of every curve is solved once for the whole model so opposite sides of every mapped
+  face agree and no element exceeds the aspect limit (see `solve_segments`).
+- The other faces (openings, triangles, odd shapes) get Frontal-Delaunay for Quads with Blossom
+  recombination; their boundary segment counts are made even where a free curve allows it, so
+  Blossom can pair every triangle (see `fix_parity`).
+- Surfaces and curves are mapped back to plates and rods by matching centroids and sizes against
+  the refinement's tables, never by trusting an enumeration order.
+"""
+
+import collections
+import os
+import tempfile
+import time
+
+import numpy as np
+
+import gmsh
+
+from .mesh import ShellMesh
+
+ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "frontal-quad": 8,
+              "quasi-quad": 11}
+RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-full-quad": 3}
+MAPPED_ANGLE_TOLERANCE = 25.0  # degrees off 90 a mapped face's corner may be
+MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
+CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
+
+
+class MeshingError(RuntimeError):
+    """Gmsh failed; the message says where (surface and plate)."""
+
+
+def _match(reference_xyz, reference_size, xyz, size, scale):
+    """Permutation p with xyz[p[i]] ~ reference_xyz[i]: identity when the orders agree, else
+    nearest centroid of matching size. Raises MeshingError when an entity finds no partner."""
+    n = len(reference_xyz)
+    if len(xyz) != n:
+        raise MeshingError("Gmsh read {} entities where the refinement made {}".format(len(xyz), n))
+    tol = 1e-6 * scale + 1e-9
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    if np.all(np.linalg.norm(xyz - reference_xyz, axis=1) <= tol * 10) and np.allclose(
+            size, reference_size, rtol=1e-6, atol=tol):
+        return np.arange(n)
+    perm = np.empty(n, dtype=np.int64)
+    chunk = max(1, int(2e7 // max(n, 1)))
+    for start in range(0, n, chunk):
+        ref = reference_xyz[start:start + chunk]
+        d = np.linalg.norm(ref[:, None, :] - xyz[None, :, :], axis=2)
+        d += np.abs(reference_size[start:start + chunk, None] - size[None, :]) / max(scale, 1.0)
+        perm[start:start + chunk] = np.argmin(d, axis=1)
+    if len(np.unique(perm)) != n:
+        raise MeshingError("could not match Gmsh's entities to the refined structure's")
+    worst = float(np.max(np.linalg.norm(xyz[perm] - reference_xyz, axis=1)))
+    if worst > 1e-3 * scale:
+        raise MeshingError("Gmsh's entities differ from the refined structure's by {:.3g} mm"
+                           .format(worst))
+    return perm
+
+
+class Model:
+    """The imported BREP as seen by Gmsh, with the tables the sizing needs."""
+
+    def __init__(self, refined):
+        self.refined = refined
+        self.surfaces = np.array([t for _, t in gmsh.model.getEntities(2)], dtype=np.int64)
+        self.curves = np.array([t for _, t in gmsh.model.getEntities(1)], dtype=np.int64)
+        self.points = {t: np.array(gmsh.model.getValue(0, t, [])) for _, t in
+                       gmsh.model.getEntities(0)}
+        lo, hi = np.array(gmsh.model.getBoundingBox(-1, -1)).reshape(2, 3)
+        self.scale = float(np.max(hi - lo)) or 1.0
+        occ = gmsh.model.occ
+        s_xyz = np.array([occ.getCenterOfMass(2, s) for s in self.surfaces]).reshape(-1, 3)
+        s_area = np.array([occ.getMass(2, s) for s in self.surfaces])
+        c_xyz = np.array([occ.getCenterOfMass(1, c) for c in self.curves]).reshape(-1, 3)
+        self.length = {int(c): occ.getMass(1, c) for c in self.curves}
+        c_len = np.array([self.length[int(c)] for c in self.curves])
+        s_perm = _match(refined.face_centroids, refined.face_areas, s_xyz, s_area, self.scale)
+        c_perm = _match(refined.edge_centroids, refined.edge_lengths, c_xyz, c_len, self.scale)
+        self.surface_plate = {int(self.surfaces[s_perm[i]]): refined.face_plate[i]
+                              for i in range(len(s_perm))}
+        self.curve_rod = {int(self.curves[c_perm[i]]): refined.edge_rod[i]
+                          for i in range(len(c_perm))}
+        self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
+                           for i in range(len(c_perm))}
+        self.curve_ends = {}
+        self.straight = {}
+        for c in self.curves:
+            ends = [t for _, t in gmsh.model.getBoundary([(1, int(c))], oriented=False,
+                                                         combined=False)]
+            self.curve_ends[int(c)] = ends
+            self.straight[int(c)] = gmsh.model.getType(1, int(c)) == "Line"
+        self.surface_curves = {}
+        for s in self.surfaces:
+            bnd = gmsh.model.getBoundary([(2, int(s))], oriented=True, combined=False)
+            self.surface_curves[int(s)] = [t for _, t in bnd]
+        self.embedded = {}
+        for s in self.surfaces:
+            self.embedded[int(s)] = [t for d, t in gmsh.model.mesh.getEmbedded(2, int(s))
+                                     if d == 1]
+
+    def mapped_face(self, s):
+        """(corner point tags, 4 sides as lists of curve tags) when face s can be a mapped grid."""
+        loops = gmsh.model.occ.getCurveLoops(s)[1]
+        signed = self.surface_curves[s]
+        if len(loops) != 1 or len(signed) < 4 or self.embedded[s]:
+            return None
+        if any(not self.straight.get(abs(c), False) for c in signed):
+            return None
+        n = len(signed)
+        starts, ends = [], []
+        for c in signed:
+            ce = self.curve_ends[abs(c)]
+            if len(ce) != 2:
+                return None
+            starts.append(ce[0] if c > 0 else ce[1])
+            ends.append(ce[1] if c > 0 else ce[0])
+        if any(ends[i] != starts[(i + 1) % n] for i in range(n)):
+            return None
+        xyz = np.array([self.points[p] for p in starts])
+        prev = np.roll(xyz, 1, axis=0) - xyz
+        nxt = np.roll(xyz, -1, axis=0) - xyz
+        cos = np.sum(prev * nxt, axis=1) / (np.linalg.norm(prev, axis=1)
+                                           * np.linalg.norm(nxt, axis=1))
+        angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        corners = np.flatnonzero(angles < CORNER_ANGLE)
+        if len(corners) != 4 or np.max(np.abs(angles[corners] - 90.0)) > MAPPED_ANGLE_TOLERANCE:
+            return None
+        sides = []
+        for k in range(4):
+            i0, i1 = corners[k], corners[(k + 1) % 4]
+            sides.append([abs(signed[(i0 + j) % n]) for j in range((i1 - i0) % n)])
+        return [starts[i] for i in corners], sides
+
+
+def embed_response_points(model, refined):
+    """Response points inside a face are internal vertices for OCC but not for Gmsh's mesher:
+    embed each in its surface so it becomes a node. Returns the surfaces that hold one."""
+    held = set()
+    tol = max(refined.tolerance, 1e-6 * model.scale)
+    tags = np.array(list(model.points), dtype=np.int64)
+    xyz = np.array([model.points[t] for t in tags]).reshape(-1, 3)
+    for pid, p in refined.response_points.items():
+        d = np.linalg.norm(xyz - p, axis=1)
+        k = int(np.argmin(d))
+        if d[k] > tol:
+            raise MeshingError("response point {} is no vertex of the refined structure".format(
+                pid))
+        tag = int(tags[k])
+        up, _ = gmsh.model.getAdjacencies(0, tag)
+        if len(up):
+            continue
+        for s in model.surfaces:
+            lo = np.array(gmsh.model.getBoundingBox(2, int(s)))
+            if np.any(p < lo[:3] - tol) or np.any(p > lo[3:] + tol):
+                continue
+            closest = np.array(gmsh.model.getClosestPoint(2, int(s), list(p))[0])
+            if np.linalg.norm(closest - p) <= tol and gmsh.model.isInside(2, int(s), list(p)):
+                gmsh.model.mesh.embed(0, [tag], 2, int(s))
+                held.add(int(s))
+                break
+        else:
+            raise MeshingError("response point {} lies on no surface".format(pid))
+    return held
+
+
+def solve_segments(model, mapped, target):
+    """Segments per curve: length / target, then raised until opposite sides of every mapped
+    face have equal sums and no mapped element is more than MAX_ASPECT times longer than wide.
+    Faces whose constraints cannot be met within the iteration budget stop being mapped."""
+    length = model.length
+    size = {int(c): target(int(c)) for c in model.curves}
+    seg = {c: max(1, int(round(length[c] / size[c]))) for c in size}
+    active = dict(mapped)
+    for _ in range(3):
+        for _ in range(400):
+            changed = False
+            for s, (_, sides) in active.items():
+                for a, b in ((0, 2), (1, 3)):
+                    na = sum(seg[c] for c in sides[a])
+                    nb = sum(seg[c] for c in sides[b])
+                    if na != nb:
+                        small = sides[a] if na < nb else sides[b]
+                        c = max(small, key=lambda c: length[c] / seg[c])
+                        seg[c] += 1
+                        changed = True
+                lengths = [sum(length[c] for c in side) for side in sides]
+                counts = [sum(seg[c] for c in side) for side in sides]
+                du = (lengths[0] + lengths[2]) / (counts[0] + counts[2])
+                dv = (lengths[1] + lengths[3]) / (counts[1] + counts[3])
+                if du > MAX_ASPECT * dv or dv > MAX_ASPECT * du:
+                    pair = (0, 2) if du > dv else (1, 3)
+                    for j in pair:
+                        c = max(sides[j], key=lambda c: length[c] / seg[c])
+                        seg[c] += 1
+                    changed = True
+            if not changed:
+                break
+        broken = [s for s, (_, sides) in active.items()
+                  if sum(seg[c] for c in sides[0]) != sum(seg[c] for c in sides[2])
+                  or sum(seg[c] for c in sides[1]) != sum(seg[c] for c in sides[3])]
+        if not broken:
+            break
+        for s in broken:
+            del active[s]
+    return seg, active
+
+
+def fix_parity(model, seg, mapped):
+    """Make the boundary segment count of every unstructured face even (Blossom then pairs all
+    its triangles into quads), by adding one segment to curves along short paths of faces
+    that join two odd faces (or an odd face to the model's free boundary). Only curves that
+    bound no mapped face are touched, so mapped faces stay consistent."""
+    tied = {c for _, sides in mapped.values() for side in sides for c in side}
+    free_faces = [int(s) for s in model.surfaces if int(s) not in mapped]
+    curve_faces = collections.defaultdict(list)
+    for s in free_faces:
+        for c in model.surface_curves[s]:
+            curve_faces[abs(c)].append(s)
+        for c in model.embedded[s]:
+            curve_faces[abs(c)].append(s)
+    mapped_curves = tied
+    for s in mapped:
+        for c in model.surface_curves[s]:
+            mapped_curves.add(abs(c))
+
+    def parity(s):
+        total = sum(seg[abs(c)] for c in model.surface_curves[s])
+        total += 2 * sum(seg[abs(c)] for c in model.embedded[s])
+        return total % 2
+
+    odd = {s for s in free_faces if parity(s)}
+    flips = 0
+    while odd:
+        start = odd.pop()
+        previous = {start: None}
+        queue = collections.deque([start])
+        found = None
+        while queue and found is None:
+            s = queue.popleft()
+            for c in model.surface_curves[s]:
+                c = abs(c)
+                if c in mapped_curves:
+                    continue
+                others = [f for f in curve_faces[c] if f != s]
+                if not others:
+                    found = (s, c, None)
+                    break
+                for f in others:
+                    if f not in previous:
+                        previous[f] = (s, c)
+                        if f in odd:
+                            found = (f, None, f)
+                            break
+                        queue.append(f)
+                if found:
+                    break
+        if found is None:
+            continue
+        end, boundary_curve, partner = found
+        if boundary_curve is not None:
+            seg[boundary_curve] += 1
+            flips += 1
+        else:
+            odd.discard(partner)
+        s = end
+        while previous[s] is not None:
+            s_prev, c = previous[s]
+            seg[c] += 1
+            flips += 1
+            s = s_prev
+    return flips
+
+
+def _elements(dim, tag, kind):
+    types, tags, nodes = gmsh.model.mesh.getElements(dim, tag)
+    width = {1: 2, 2: 3, 3: 4}[kind]
+    for t, et, nt in zip(types, tags, nodes):
+        if t == kind:
+            return np.asarray(et, dtype=np.int64), np.asarray(nt, dtype=np.int64).reshape(-1,
+                                                                                         width)
+    return np.zeros(0, dtype=np.int64), np.zeros((0, width), dtype=np.int64)
+
+
+def mesh_structure(refined, options, progress=None, keep_model=False):
+    """Mesh the refined structure; returns (ShellMesh, info dict with the choices and timings)."""
+    say = progress or (lambda fraction, message: None)
+    info = {"algorithm": options.algorithm, "recombination": options.recombination,
+            "transfinite": options.transfinite, "smoothing": options.smoothing,
+            "min_size": refined.min_size, "max_size": refined.max_size}
+    t0 = time.perf_counter()
+    if not gmsh.isInitialized():
+        gmsh.initialize(readConfigFiles=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.clear()
+    gmsh.model.add("shipmesh")
+    with tempfile.TemporaryDirectory(prefix="shipmesh-") as tmp:
+        path = os.path.join(tmp, "refined.brep")
+        with open(path, "w", encoding="utf-8") as handle:
+            handle.write(refined.brep)
+        gmsh.option.setNumber("Geometry.OCCFixDegenerated", 0)
+        gmsh.option.setNumber("Geometry.OCCFixSmallEdges", 0)
+        gmsh.option.setNumber("Geometry.OCCFixSmallFaces", 0)
+        gmsh.option.setNumber("Geometry.OCCSewFaces", 0)
+        gmsh.model.occ.importShapes(path, highestDimOnly=False)
+        gmsh.model.occ.synchronize()
+    model = Model(refined)
+    _LAST_MODEL["model"] = model
+    info["time_import"] = time.perf_counter() - t0
+    say(0.1, "Gmsh read {} surfaces, {} curves".format(len(model.surfaces), len(model.curves)))
+
+    coarse, fine = refined.max_size, refined.min_size
+
+    def target(c):
+        return coarse if model.straight[c] else fine
+
+    held = embed_response_points(model, refined)
+    mapped = {}
+    if options.transfinite:
+        for s in model.surfaces:
+            if int(s) in held:
+                continue
+            face = model.mapped_face(int(s))
+            if face is not None:
+                mapped[int(s)] = face
+    seg, mapped = solve_segments(model, mapped, target)
+    flips = 0
+    if RECOMBINATIONS.get(options.recombination) is not None:
+        flips = fix_parity(model, seg, mapped)
+    info.update(mapped_faces=len(mapped), surfaces=len(model.surfaces), parity_flips=flips)
+    for c, n in seg.items():
+        gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+    for s, (corners, _) in mapped.items():
+        gmsh.model.mesh.setTransfiniteSurface(s, "Left", corners)
+        gmsh.model.mesh.setRecombine(2, s)
+    gmsh.option.setNumber("Mesh.MeshSizeMin", 0.8 * fine)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", coarse)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    if options.algorithm not in ALGORITHMS:
+        raise ValueError("unknown algorithm {!r} (one of {})".format(options.algorithm,
+                                                                   sorted(ALGORITHMS)))
+    gmsh.option.setNumber("Mesh.Algorithm", ALGORITHMS[options.algorithm])
+    recombination = RECOMBINATIONS.get(options.recombination)
+    if options.recombination != "none" and recombination is None:
+        raise ValueError("unknown recombination {!r}".format(options.recombination))
+    gmsh.option.setNumber("Mesh.RecombineAll", 0 if recombination is None else 1)
+    if recombination is not None:
+        gmsh.option.setNumber("Mesh.RecombinationAlgorithm", recombination)
+    gmsh.option.setNumber("Mesh.Smoothing", options.smoothing)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    say(0.2, "meshing: {} of {} faces mapped, {} parity fixes".format(
+        len(mapped), len(model.surfaces), flips))
+    t_mesh = time.perf_counter()
+    try:
+        gmsh.model.mesh.generate(2)
+        if options.optimize not in ("none", "", None):
+            gmsh.model.mesh.optimize({"laplace2d": "Laplace2D", "relocate2d": "Relocate2D"}
+                                     .get(options.optimize, options.optimize))
+    except Exception as exc:  # gmsh raises a bare Exception carrying its last error
+        raise MeshingError("Gmsh failed: {}".format(exc)) from None
+    info["time_generate"] = time.perf_counter() - t_mesh
+    say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
+    mesh = _extract(model, refined)
+    info["time_total"] = time.perf_counter() - t0
+    if not keep_model:
+        gmsh.clear()
+    return mesh, info
+
+
+def _extract(model, refined):
+    node_tags, xyz, _ = gmsh.model.mesh.getNodes()
+    node_tags = np.asarray(node_tags, dtype=np.int64)
+    order = np.argsort(node_tags)
+    node_tags = node_tags[order]
+    nodes = np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+
+    def index(tags):
+        return np.searchsorted(node_tags, tags)
+
+    plate_ids = sorted(set(model.surface_plate.values()), key=str)
+    plate_index = {pid: k for k, pid in enumerate(plate_ids)}
+    rod_ids = sorted({r for r in model.curve_rod.values() if r is not None}, key=str)
+    rod_index = {rid: k for k, rid in enumerate(rod_ids)}
+    quads, quad_plate, quad_tags, tris, tri_plate, tri_tags = [], [], [], [], [], []
+    for s in model.surfaces:
+        s = int(s)
+        p = plate_index[model.surface_plate[s]]
+        et, conn = _elements(2, s, 3)
+        quads.append(conn)
+        quad_tags.append(et)
+        quad_plate.append(np.full(len(conn), p, dtype=np.int64))
+        et, conn = _elements(2, s, 2)
+        tris.append(conn)
+        tri_tags.append(et)
+        tri_plate.append(np.full(len(conn), p, dtype=np.int64))
+        if not len(quads[-1]) and not len(tris[-1]):
+            raise MeshingError("surface {} of plate {} has no elements".format(
+                s, model.surface_plate[s]))
+    beams, beam_rod, curve_edges = [], [], []
+    for c in model.curves:
+        c = int(c)
+        _, conn = _elements(1, c, 1)
+        curve_edges.append(conn)
+        rod = model.curve_rod.get(c)
+        if rod is not None:
+            beams.append(conn)
+            beam_rod.append(np.full(len(conn), rod_index[rod], dtype=np.int64))
+    quads = np.vstack(quads) if quads else np.zeros((0, 4), np.int64)
+    tris = np.vstack(tris) if tris else np.zeros((0, 3), np.int64)
+    quad_tags = np.concatenate(quad_tags) if quad_tags else np.zeros(0, np.int64)
+    tri_tags = np.concatenate(tri_tags) if tri_tags else np.zeros(0, np.int64)
+    quad_sicn = _sicn(quad_tags)
+    tri_sicn = _sicn(tri_tags)
+    response_nodes = {}
+    for pid, xyz in refined.response_points.items():
+        d = np.linalg.norm(nodes - xyz, axis=1)
+        k = int(np.argmin(d))
+        if d[k] <= max(refined.tolerance, 1e-6):
+            response_nodes[pid] = k
+    thickness = np.array([np.nan if refined.plate_thickness.get(p) is None
+                          else refined.plate_thickness[p] for p in plate_ids])
+    return ShellMesh(
+        nodes=nodes,
+        quads=index(quads),
+        triangles=index(tris),
+        beams=index(np.vstack(beams)) if beams else np.zeros((0, 2), np.int64),
+        quad_plate=np.concatenate(quad_plate) if quad_plate else [],
+        triangle_plate=np.concatenate(tri_plate) if tri_plate else [],
+        beam_rod=np.concatenate(beam_rod) if beam_rod else [],
+        plate_ids=plate_ids,
+        plate_kind=[refined.plate_kind[p] for p in plate_ids],
+        plate_thickness=thickness,
+        rod_ids=rod_ids,
+        rod_kind=[refined.rod_kind[r] for r in rod_ids],
+        curve_edges=index(np.vstack(curve_edges)) if curve_edges else None,
+        node_tags=node_tags,
+        response_nodes=response_nodes,
+        quad_sicn=quad_sicn,
+        triangle_sicn=tri_sicn,
+    )
+
+
+def _sicn(element_tags):
+    if len(element_tags) == 0:
+        return np.zeros(0)
+    return np.asarray(gmsh.model.mesh.getElementQualities(element_tags, "minSICN"), dtype=float)
+
+
+
+def write_msh(path):
+    """Gmsh 4.1 file of the model just meshed (mesh_structure(..., keep_model=True)), with one
+    physical group per plate ("plate <id>") and per rod ("<kind> <id>")."""
+    if not gmsh.isInitialized() or not gmsh.model.getEntities(2):
+        raise MeshingError("no Gmsh model to write: mesh with keep_model=True first")
+    model = _LAST_MODEL.get("model")
+    by_plate = collections.defaultdict(list)
+    for s, pid in model.surface_plate.items():
+        by_plate[pid].append(s)
+    for pid in sorted(by_plate, key=str):
+        gmsh.model.addPhysicalGroup(2, by_plate[pid], name="plate {}".format(pid))
+    by_rod = collections.defaultdict(list)
+    for c, rid in model.curve_rod.items():
+        if rid is not None:
+            by_rod[rid].append(c)
+    for rid in sorted(by_rod, key=str):
+        kind = model.refined.rod_kind.get(rid, "rod")
+        gmsh.model.addPhysicalGroup(1, by_rod[rid], name="{} {}".format(kind, rid))
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.option.setNumber("Mesh.SaveAll", 0)
+    gmsh.write(path)
+    gmsh.clear()
+
+
+_LAST_MODEL = {}
