@@ -1,0 +1,276 @@
+"""The workbench's commands, on a small base class in the manner of FEM's CommandManager.
+
+Each command declares its resources and when it is active ("always", "with_document",
+"with_result", "with_selection"); Activated does the work. register() adds them to FreeCADGui
+once; TOOLBAR and MENU list them for InitGui.
+"""
+
+import os
+
+import FreeCAD
+import FreeCADGui
+
+from ..app import result as app_result
+from . import resources
+from .qt import QtCore
+from .qt import QtWidgets
+
+EXPORT_FILTERS = (
+    # filter, core.exports format name
+    ("Nastran bulk data (*.bdf *.nas *.dat)", "bdf"),
+    ("Abaqus / CalculiX input (*.inp)", "inp"),
+    ("Gmsh mesh (*.msh)", "msh"),
+    ("I-deas universal (*.unv)", "unv"),
+)
+
+
+def _main_window():
+    return FreeCADGui.getMainWindow()
+
+
+def _warn(text):
+    FreeCAD.Console.PrintWarning("ShipMesh: {}\n".format(text))
+
+
+class Command:
+    """Base class: resources from class attributes, activity from ``is_active``."""
+
+    name = ""
+    pixmap = ""
+    menutext = ""
+    tooltip = ""
+    accel = ""
+    is_active = "with_document"
+
+    def GetResources(self):
+        return {
+            "Pixmap": resources.icon(self.pixmap or self.name),
+            "MenuText": QtCore.QT_TRANSLATE_NOOP(self.name, self.menutext),
+            "ToolTip": QtCore.QT_TRANSLATE_NOOP(self.name, self.tooltip),
+            "Accel": self.accel,
+        }
+
+    def IsActive(self):
+        if self.is_active == "always":
+            return True
+        if FreeCAD.ActiveDocument is None:
+            return False
+        if self.is_active == "with_result":
+            return selected_result() is not None
+        if self.is_active == "with_selection":
+            return bool(FreeCADGui.Selection.getSelection())
+        return True
+
+    def Activated(self):
+        raise NotImplementedError
+
+
+def selected_result():
+    """The selected result, else the only (or newest) result of the active document."""
+    from . import defects
+
+    return defects.current_result()
+
+
+class MeshForClass(Command):
+    name = "ShipMesh_MeshForClass"
+    menutext = "Mesh for class"
+    tooltip = ("Mesh the selection (or the whole document) into a class-compliant quad shell "
+               "mesh, in a separate process, with live progress")
+    accel = "S, M"
+
+    def Activated(self):
+        from . import task_mesh
+
+        doc = FreeCAD.ActiveDocument
+        target = None
+        selection = FreeCADGui.Selection.getSelection()
+        if len(selection) == 1 and app_result.is_result(selection[0]):
+            target = selection[0]
+        return task_mesh.open_panel(doc, None, target)
+
+
+class HighlightDegenerate(Command):
+    name = "ShipMesh_HighlightDegenerate"
+    menutext = "Highlight degenerate triangles"
+    tooltip = ("Fade every element but the degenerate triangles (the signature of overlapping "
+               "or unconnected plates) and zoom to them; again to go back")
+    is_active = "with_result"
+
+    def Activated(self):
+        import numpy as np
+
+        from .view_provider import zoom_to
+
+        obj = selected_result()
+        vobj = obj.ViewObject
+        vobj.HighlightDegenerate = not vobj.HighlightDegenerate
+        flags = app_result.classes(obj)
+        if not vobj.HighlightDegenerate or flags is None:
+            return
+        bad = np.flatnonzero(flags.degenerate)
+        if not len(bad):
+            _warn("{} has no degenerate triangle".format(obj.Label))
+            return
+        box = app_result.element_bound_box(obj, bad)
+        zoom_to((box.Center.x, box.Center.y, box.Center.z), 0.5 * box.DiagonalLength)
+
+
+class NextDefect(Command):
+    name = "ShipMesh_NextDefect"
+    menutext = "Next defect"
+    tooltip = "Zoom to the next cluster of bad elements (worst first) and select its plates"
+    accel = "S, N"
+    is_active = "with_result"
+
+    def Activated(self):
+        from . import defects
+        from . import task_mesh
+
+        panel = task_mesh.active_panel()
+        if panel is not None and panel.result is not None:
+            panel.next_defect()
+            return
+        obj = selected_result()
+        defect = defects.show_next(obj)
+        if defect is None:
+            _warn("{} has no defect to show".format(obj.Label))
+        else:
+            FreeCAD.Console.PrintMessage("ShipMesh: {}\n".format(defects.describe(defect)))
+
+
+class ImportDictionary(Command):
+    name = "ShipMesh_ImportDictionary"
+    menutext = "Import element dictionary..."
+    tooltip = ("Build plates, stiffeners and response points as FreeCAD objects from an element "
+               "dictionary (reference or native JSON)")
+    is_active = "always"
+
+    def Activated(self):
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(
+            _main_window(), "Import element dictionary", "",
+            "Element dictionary (*.json);;All files (*)")
+        if path:
+            return import_dictionary(path)
+        return None
+
+
+def import_dictionary(path, doc=None):
+    """core.formats.load -> app.shapes.build_document; a bad file is reported, nothing built."""
+    from ..app import shapes
+    from ..core import formats
+    from ..core.dictionary import DictionaryError
+
+    try:
+        dictionary = formats.load(path)
+        doc = shapes.build_document(dictionary, doc=doc,
+                                    name=os.path.splitext(os.path.basename(path))[0])
+    except (DictionaryError, OSError) as exc:
+        QtWidgets.QMessageBox.warning(_main_window(), "ShipMesh",
+                                      "Cannot import {}:\n{}".format(path, exc))
+        return None
+    if FreeCADGui.ActiveDocument is not None:
+        FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
+        FreeCADGui.SendMsgToActiveView("ViewFit")
+    return doc
+
+
+class Export(Command):
+    name = "ShipMesh_Export"
+    menutext = "Export mesh..."
+    tooltip = "Write the selected mesh result for a solver: Nastran, Abaqus/CalculiX, Gmsh, UNV"
+    is_active = "with_result"
+
+    def Activated(self):
+        obj = selected_result()
+        filters = ";;".join(f for f, _ in EXPORT_FILTERS)
+        path, chosen = QtWidgets.QFileDialog.getSaveFileName(
+            _main_window(), "Export {}".format(obj.Label), obj.Label + ".bdf", filters)
+        if not path:
+            return None
+        fmt = dict(EXPORT_FILTERS).get(chosen)
+        return export_result(obj, path, fmt)
+
+
+def export_result(obj, path, fmt=None):
+    """core.exports.export of the result's mesh, with the sources' dictionary when readable."""
+    from ..core import exports
+
+    shell = app_result.mesh(obj)
+    if shell is None:
+        _warn("{} holds no mesh".format(obj.Label))
+        return None
+    dictionary = None
+    if obj.Sources:
+        try:
+            from ..app import shapes
+
+            dictionary = shapes.dictionary_from_document(list(obj.Sources), warnings=[])
+        except (ValueError, RuntimeError) as exc:  # DictionaryError is a ValueError
+            _warn("exporting without thicknesses from the model: {}".format(exc))
+    if fmt and os.path.splitext(path)[1].lower().lstrip(".") not in exports.FORMAT_ALIASES:
+        path += "." + fmt  # the file dialog's filter names the format
+    try:
+        return exports.export(shell, path, dictionary=dictionary)
+    except (OSError, ValueError) as exc:
+        QtWidgets.QMessageBox.warning(_main_window(), "ShipMesh",
+                                      "Cannot export {}:\n{}".format(path, exc))
+        return None
+
+
+class SetPlateProperties(Command):
+    name = "ShipMesh_SetPlateProperties"
+    menutext = "Set plate properties..."
+    tooltip = "Set kind (plate, web, flange, stiffener...), thickness and id of the selection"
+    is_active = "with_selection"
+
+    def Activated(self):
+        from . import task_plate
+
+        objects = [o for o in FreeCADGui.Selection.getSelection()
+                   if not app_result.is_result(o)]
+        if not objects:
+            _warn("select the plates or stiffeners to tag first")
+            return None
+        return task_plate.open_panel(objects)
+
+
+class OpenReport(Command):
+    name = "ShipMesh_OpenReport"
+    menutext = "Open report"
+    tooltip = "Open the mesh report (indicators, histograms, defects) in the web browser"
+    is_active = "with_result"
+
+    def Activated(self):
+        from .view_provider import open_report
+
+        return open_report(selected_result())
+
+
+COMMANDS = (MeshForClass, HighlightDegenerate, NextDefect, ImportDictionary, Export,
+            SetPlateProperties, OpenReport)
+TOOLBAR = ["ShipMesh_ImportDictionary", "ShipMesh_SetPlateProperties", "ShipMesh_MeshForClass",
+           "ShipMesh_HighlightDegenerate", "ShipMesh_NextDefect", "ShipMesh_OpenReport",
+           "ShipMesh_Export"]
+MENU = ["ShipMesh_ImportDictionary", "ShipMesh_SetPlateProperties", "Separator",
+        "ShipMesh_MeshForClass", "Separator", "ShipMesh_HighlightDegenerate",
+        "ShipMesh_NextDefect", "ShipMesh_OpenReport", "Separator", "ShipMesh_Export"]
+
+
+def context_commands():
+    """Commands for the tree / 3D view context menu, given the selection."""
+    selection = FreeCADGui.Selection.getSelection()
+    if any(app_result.is_result(o) for o in selection):
+        return ["ShipMesh_MeshForClass", "ShipMesh_HighlightDegenerate", "ShipMesh_NextDefect",
+                "ShipMesh_OpenReport", "ShipMesh_Export"]
+    if selection:
+        return ["ShipMesh_SetPlateProperties", "ShipMesh_MeshForClass"]
+    return []
+
+
+def register():
+    """Add every command to FreeCADGui once (safe to call again)."""
+    known = set(FreeCADGui.listCommands())
+    for cls in COMMANDS:
+        if cls.name not in known:
+            FreeCADGui.addCommand(cls.name, cls())

@@ -1,0 +1,581 @@
+"""The Mesh for class task panel: runs the headless mesher as a separate process, never in FreeCAD.
+
+The selection (or the whole document) is written to a temporary native JSON dictionary
+(app.shapes.dictionary_from_document -> core.formats.dump), then ``bin/shipmesh mesh`` runs
+under QtCore.QProcess, so a Gmsh crash or hang never takes FreeCAD down and the GUI stays
+responsive. Its JSON progress lines (stderr) move the progress bar through the real stages and
+fill the live log. Cancel and the time limit kill the worker's whole process group at once. Only
+a successful run changes the document: mesh.npz and report.json go into a ShipMeshResult in one
+undoable transaction; any failure shows its message and the log and leaves the document as it was.
+
+Test hook: the environment variable SHIPMESH_WORKER_COMMAND, when set, replaces
+``<python> bin/shipmesh`` by the given command line (split like a shell does); the usual
+arguments (``mesh INPUT -o OUTDIR --progress-format json ...``) are appended. The GUI tests use
+it to run a worker that crashes or hangs.
+"""
+
+import json
+import os
+import shlex
+import shutil
+import signal
+import sys
+import tempfile
+import time
+
+import FreeCAD
+import FreeCADGui
+
+from ..app import result as app_result
+from . import defects as gui_defects
+from . import preferences
+from . import resources
+from .qt import QtCore
+from .qt import QtGui
+from .qt import QtWidgets
+from .qt import enum_int
+from .view_provider import make_result
+
+WORKER_ENV = "SHIPMESH_WORKER_COMMAND"
+STAGES = ("load", "refine", "mesh", "quality", "report", "done")
+EXIT_MEANING = {2: "bad input", 3: "meshing failed"}
+KILL_WAIT_MS = 1000
+LOG_TAIL = 15  # log lines repeated in a failure message
+
+
+def python_executable():
+    """The interpreter for the worker: the preference, else FreeCAD's own Python (not the
+    ``python3`` on PATH, which may lack FreeCAD's modules)."""
+    chosen = preferences.worker_python()
+    if chosen:
+        return chosen
+    names = ("python.exe",) if os.name == "nt" else ("python3", "python")
+    for folder in (os.path.join(sys.prefix, "bin"), sys.prefix, "/usr/bin"):
+        for name in names:
+            path = os.path.join(folder, name)
+            if os.path.isfile(path) and os.access(path, os.X_OK):
+                return path
+    return shutil.which("python3") or "python3"
+
+
+def worker_command():
+    """Program and leading arguments of the worker: the test hook, else python bin/shipmesh."""
+    hook = os.environ.get(WORKER_ENV, "").strip()
+    if hook:
+        return shlex.split(hook)
+    return [python_executable(), resources.CLI]
+
+
+def option_arguments(options):
+    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults)."""
+    from ..core.options import MeshOptions
+
+    default = MeshOptions()
+    args = []
+    for field, flag in (("tolerance", "--tolerance"), ("min_size", "--min-size"),
+                        ("max_size", "--max-size"), ("algorithm", "--algorithm"),
+                        ("recombination", "--recombination"), ("smoothing", "--smoothing"),
+                        ("degenerate_angle", "--degenerate-angle"),
+                        ("degenerate_ratio", "--degenerate-ratio")):
+        value = getattr(options, field)
+        if value is not None and value != getattr(default, field):
+            args += [flag, str(value)]
+    if options.transfinite != default.transfinite:
+        args.append("--transfinite" if options.transfinite else "--no-transfinite")
+    return args
+
+
+def parse_progress(line):
+    """The JSON progress object of one stderr line, or None for an ordinary log line."""
+    text = line.strip()
+    if not text.startswith("{"):
+        return None
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return None
+    return data if isinstance(data, dict) and "stage" in data else None
+
+
+def _selection_sources(doc):
+    """Selected objects of ``doc`` to mesh; a selected result stands for its sources."""
+    out = []
+    for obj in FreeCADGui.Selection.getSelection(doc.Name):
+        items = list(obj.Sources) if app_result.is_result(obj) else [obj]
+        out += [o for o in items if o not in out]
+    return out
+
+
+def _document_sources(doc):
+    """Objects with a shape that no other shape consumes: what meshing the whole document reads."""
+    def has_shape(o):
+        return o.isDerivedFrom("Part::Feature")
+
+    return [o for o in doc.Objects
+            if has_shape(o) and not any(has_shape(p) for p in o.InList)]
+
+
+def export_input(objects, path, warnings):
+    """Write the native JSON dictionary of ``objects`` to ``path``; raises DictionaryError."""
+    from ..app import shapes
+    from ..core import formats
+    from ..core.dictionary import DictionaryError
+
+    try:
+        dictionary = shapes.dictionary_from_document(list(objects), warnings=warnings)
+    except DictionaryError as exc:
+        if "nothing meshable" in str(exc):
+            names = ", ".join(o.Label for o in objects[:8]) or "(no object)"
+            raise DictionaryError("nothing to mesh in {}: no plate, stiffener or response point "
+                                  "(faces, edges, vertices)".format(names)) from None
+        raise
+    formats.dump(dictionary, path)
+    return dictionary
+
+
+class WorkerRun:
+    """One run of the worker process, reporting through callbacks (all in the GUI thread)."""
+
+    def __init__(self, arguments, on_progress, on_log, on_done, time_limit):
+        self.on_progress, self.on_log, self.on_done = on_progress, on_log, on_done
+        self.time_limit = time_limit
+        self.started = time.monotonic()
+        self.cancelled = False
+        self.timed_out = False
+        self.pid = None
+        self._buffer = {"err": b"", "out": b""}
+        self._done = False
+        self.process = QtCore.QProcess()
+        env = QtCore.QProcessEnvironment.systemEnvironment()
+        env.insert("PYTHONUNBUFFERED", "1")
+        self.process.setProcessEnvironment(env)
+        self.process.readyReadStandardError.connect(lambda: self._read("err"))
+        self.process.readyReadStandardOutput.connect(lambda: self._read("out"))
+        self.process.finished.connect(self._finished)
+        self.process.errorOccurred.connect(self._error)
+        self.timer = QtCore.QTimer()
+        self.timer.setSingleShot(True)
+        self.timer.timeout.connect(self._timeout)
+        program, args = arguments[0], list(arguments[1:])
+        setsid = shutil.which("setsid") if os.name == "posix" else None
+        if setsid:  # its own process group, so a kill reaches Gmsh's helper processes too
+            program, args = setsid, [program] + args
+        self.on_log("$ " + " ".join(shlex.quote(a) for a in arguments))
+        self.process.start(program, args)
+        self.timer.start(int(time_limit * 1000))
+
+    def running(self):
+        return not self._done
+
+    def elapsed(self):
+        return time.monotonic() - self.started
+
+    def _read(self, channel):
+        read = (self.process.readAllStandardError if channel == "err"
+                else self.process.readAllStandardOutput)
+        data = self._buffer[channel] + bytes(read().data())
+        *lines, self._buffer[channel] = data.split(b"\n")
+        for raw in lines:
+            self._line(raw.decode("utf-8", "replace").rstrip("\r"))
+
+    def _line(self, line):
+        progress = parse_progress(line)
+        if progress is None:
+            if line.strip():
+                self.on_log(line)
+            return
+        stage = str(progress.get("stage", ""))
+        message = str(progress.get("message", ""))
+        try:
+            fraction = float(progress.get("fraction", 0.0))
+        except (TypeError, ValueError):
+            fraction = 0.0
+        self.on_log("[{}] {}".format(stage, message) if message else "[{}]".format(stage))
+        self.on_progress(stage, fraction, message)
+
+    def _kill_group(self):
+        pid = self.pid or self._process_id()
+        if pid and os.name == "posix":
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError, OSError):
+                pass
+        self.process.kill()
+
+    def _process_id(self):
+        try:
+            pid = int(self.process.processId())
+        except (AttributeError, TypeError):
+            return None
+        if pid > 0:
+            self.pid = pid
+        return self.pid
+
+    def cancel(self, timed_out=False):
+        """Kill the worker now; returns once it is gone (at most about a second)."""
+        if self._done:
+            return
+        self.cancelled = not timed_out
+        self.timed_out = timed_out
+        self._kill_group()
+        if not self.process.waitForFinished(KILL_WAIT_MS):
+            self._finish(False, "the worker did not stop within a second (pid {})".format(
+                self.pid))
+
+    def _timeout(self):
+        self.on_log("time limit of {} s reached: stopping the worker".format(self.time_limit))
+        self.cancel(timed_out=True)
+
+    def _error(self, error):
+        if self._done:
+            return
+        if self.process.state() == QtCore.QProcess.NotRunning and not self.cancelled:
+            self._finish(False, "the worker could not be started ({}): {}".format(
+                self.process.program(), self.process.errorString()))
+
+    def _finished(self, *args):
+        for channel in ("err", "out"):
+            self._read(channel)
+            if self._buffer[channel]:
+                self._line(self._buffer[channel].decode("utf-8", "replace"))
+                self._buffer[channel] = b""
+        self._kill_group()  # helper processes left behind by a crashed worker
+        if self.cancelled:
+            self._finish(False, "cancelled")
+        elif self.timed_out:
+            self._finish(False, "stopped: the time limit of {} s was reached".format(
+                self.time_limit))
+        elif self.process.exitStatus() == QtCore.QProcess.CrashExit:
+            self._finish(False, "the mesher crashed (killed by a signal) after {:.1f} s; "
+                         "FreeCAD and the document are unaffected".format(self.elapsed()))
+        else:
+            code = self.process.exitCode()
+            if code == 0:
+                self._finish(True, "")
+            else:
+                self._finish(False, "the mesher stopped with exit code {}{}".format(
+                    code, " ({})".format(EXIT_MEANING[code]) if code in EXIT_MEANING else ""))
+
+    def _finish(self, ok, message):
+        if self._done:
+            return
+        self._done = True
+        self.timer.stop()
+        self.on_done(ok, message)
+
+
+class TaskMeshPanel:
+    """Task panel: options, Mesh / Cancel, progress, live log, defect list."""
+
+    def __init__(self, doc=None, objects=None, target=None):
+        self.doc = doc or FreeCAD.ActiveDocument
+        self.objects = list(objects) if objects else _selection_sources(self.doc)
+        self.whole_document = not self.objects
+        self.target = target
+        self.run = None
+        self.workdir = None
+        self.result = None
+        self.sources = []
+        self.options_used = None
+        self.outdir = None
+        self.outcome = None  # None while idle or running, then "ok", "failed" or "cancelled"
+        self.message = ""
+        self.log_lines = []
+        self.form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskMesh"))
+        self.form.setWindowIcon(QtGui.QIcon(resources.icon("ShipMesh_MeshForClass")))
+        self._fill_options()
+        self.form.pb_mesh.clicked.connect(self.start)
+        self.form.pb_cancel.clicked.connect(self.cancel)
+        self.form.pb_next.clicked.connect(self.next_defect)
+        table = self.form.tw_defects
+        table.setColumnCount(5)
+        table.setHorizontalHeaderLabels(["Elements", "Degenerate", "Min angle", "Area (mm2)",
+                                         "Plates"])
+        table.horizontalHeader().setStretchLastSection(True)
+        table.verticalHeader().setVisible(True)
+        table.itemSelectionChanged.connect(self._defect_chosen)
+        self._describe_input()
+        self._set_running(False)
+
+    # -- FreeCAD task dialog interface ----------------------------------------------------------
+    def getStandardButtons(self):
+        return enum_int(QtWidgets.QDialogButtonBox.Close)
+
+    def reject(self):
+        """Close: a running worker is killed first; the document keeps what it has."""
+        if self.run is not None and self.run.running():
+            self.cancel()
+        self._cleanup()
+        if self in _panel:
+            _panel.clear()
+        return True
+
+    def isAllowedAlterSelection(self):
+        return True
+
+    def isAllowedAlterView(self):
+        return True
+
+    def isAllowedAlterDocument(self):
+        return True
+
+    # -- options --------------------------------------------------------------------------------
+    def _fill_options(self):
+        f = self.form
+        opts = preferences.mesh_defaults()
+        f.cb_algorithm.addItems(list(preferences.ALGORITHMS))
+        f.cb_recombination.addItems(list(preferences.RECOMBINATIONS))
+        f.sb_tolerance.setValue(opts.tolerance or 0.0)
+        f.sb_min_size.setValue(opts.min_size or 0.0)
+        f.sb_max_size.setValue(opts.max_size or 0.0)
+        f.cb_algorithm.setCurrentIndex(max(f.cb_algorithm.findText(opts.algorithm), 0))
+        f.cb_recombination.setCurrentIndex(max(f.cb_recombination.findText(opts.recombination),
+                                               0))
+        f.ck_transfinite.setChecked(bool(opts.transfinite))
+        f.sb_smoothing.setValue(int(opts.smoothing))
+        f.sb_time_limit.setValue(preferences.time_limit())
+        self._degenerate = (opts.degenerate_angle, opts.degenerate_ratio)
+
+    def options(self):
+        """The MeshOptions the widgets show (0 in a size or the tolerance: not set)."""
+        from ..core.options import MeshOptions
+
+        f = self.form
+        return MeshOptions(
+            tolerance=f.sb_tolerance.value() or None,
+            min_size=f.sb_min_size.value() or None,
+            max_size=f.sb_max_size.value() or None,
+            algorithm=f.cb_algorithm.currentText(),
+            recombination=f.cb_recombination.currentText(),
+            transfinite=f.ck_transfinite.isChecked(),
+            smoothing=f.sb_smoothing.value(),
+            degenerate_angle=self._degenerate[0],
+            degenerate_ratio=self._degenerate[1],
+        )
+
+    def _describe_input(self):
+        if self.whole_document:
+            text = "Input: the whole document '{}'".format(self.doc.Label)
+        else:
+            names = ", ".join(o.Label for o in self.objects[:5])
+            more = len(self.objects) - 5
+            text = "Input: {} selected object{}: {}{}".format(
+                len(self.objects), "" if len(self.objects) == 1 else "s", names,
+                " and {} more".format(more) if more > 0 else "")
+        self.form.l_input.setText(text)
+
+    # -- running --------------------------------------------------------------------------------
+    def _set_running(self, running):
+        f = self.form
+        f.pb_mesh.setEnabled(not running)
+        f.pb_cancel.setEnabled(running)
+        f.gb_options.setEnabled(not running)
+
+    def is_running(self):
+        return self.run is not None and self.run.running()
+
+    def log(self, line):
+        self.log_lines.append(line)
+        self.form.te_log.appendPlainText(line)
+
+    def show_message(self, text, error=False):
+        self.message = text
+        style = "color: #b00020; font-weight: bold;" if error else "color: #1b5e20;"
+        self.form.l_message.setStyleSheet(style)
+        self.form.l_message.setText(text)
+        (FreeCAD.Console.PrintError if error else FreeCAD.Console.PrintMessage)(
+            "ShipMesh: {}\n".format(text))
+
+    def start(self):
+        """Export the input and start the worker; returns False (and says why) if it cannot."""
+        if self.is_running():
+            return False
+        self.outcome = None
+        self.form.te_log.clear()
+        self.log_lines = []
+        self.form.progress.setValue(0)
+        self.form.l_stage.setText("Preparing the input")
+        self.show_message("")
+        self.sources = self.objects or _document_sources(self.doc)
+        self.workdir = tempfile.mkdtemp(prefix="shipmesh-")
+        input_path = os.path.join(self.workdir, "input.json")
+        outdir = os.path.join(self.workdir, "out")
+        warnings = []
+        from ..core.dictionary import DictionaryError
+
+        try:
+            export_input([self.doc] if self.whole_document else self.sources, input_path,
+                         warnings)
+        except (DictionaryError, OSError) as exc:
+            for w in warnings:
+                self.log("warning: {}".format(w))
+            self._fail("Cannot mesh: {}".format(exc))
+            return False
+        for w in warnings:
+            self.log("warning: {}".format(w))
+        self.options_used = self.options()
+        args = worker_command() + ["mesh", input_path, "-o", outdir, "--progress-format",
+                                   "json"] + option_arguments(self.options_used)
+        self.outdir = outdir
+        self._set_running(True)
+        self.form.l_stage.setText("Starting the mesher")
+        self.run = WorkerRun(args, self._progress, self.log, self._done,
+                             self.form.sb_time_limit.value())
+        return True
+
+    def cancel(self):
+        """Stop the worker within a second; the document stays as it was."""
+        if self.is_running():
+            self.run.cancel()
+
+    def _progress(self, stage, fraction, message):
+        value = int(round(100 * min(max(fraction, 0.0), 1.0)))
+        if stage in STAGES and value >= self.form.progress.value():
+            self.form.progress.setValue(value)
+        label = stage.capitalize()
+        if stage in STAGES[:-1]:
+            label = "{} ({}/{})".format(label, STAGES.index(stage) + 1, len(STAGES) - 1)
+        self.form.l_stage.setText("{}: {}".format(label, message) if message else label)
+
+    def _done(self, ok, message):
+        self._set_running(False)
+        if ok:
+            try:
+                self._load_result()
+            except Exception as exc:  # any unreadable output: report it, change nothing
+                self._fail("The mesher finished but its output could not be read: {}".format(exc))
+            else:
+                self.outcome = "ok"
+                self.form.progress.setValue(100)
+                self.form.l_stage.setText("Done in {:.1f} s".format(self.run.elapsed()))
+                r = self.result
+                self.show_message("{} elements ({} quads, {} triangles), lambda {:.1f} %, "
+                                  "{} non-conforming, {} degenerate".format(
+                                      r.Elements, r.Quads, r.Triangles, r.Lambda,
+                                      r.NonConforming, r.Degenerate))
+            self._cleanup()
+            return
+        if self.run is not None and self.run.cancelled:
+            self.outcome = "cancelled"
+            self.form.l_stage.setText("Cancelled")
+            self.form.progress.setValue(0)
+            self.show_message("Cancelled: the document is unchanged.")
+        else:
+            self._fail(message[0].upper() + message[1:] + ".")
+        self._cleanup()
+
+    def _fail(self, message):
+        self.outcome = "failed"
+        self._set_running(False)
+        self.form.l_stage.setText("Failed")
+        tail = [line for line in self.log_lines if line.strip()][-LOG_TAIL:]
+        text = message + " The document is unchanged."
+        if tail:
+            text += "\nLast lines of the log:\n" + "\n".join(tail)
+        self.show_message(text, error=True)
+        self._cleanup()
+
+    def _cleanup(self):
+        if self.workdir and os.path.isdir(self.workdir) and not self.is_running():
+            shutil.rmtree(self.workdir, ignore_errors=True)
+            self.workdir = None
+
+    # -- result ---------------------------------------------------------------------------------
+    def _target(self):
+        """The result to replace: the one the panel was opened on, else one with the same
+        sources, else None (a new one)."""
+        if self.target is not None and self.doc.getObject(self.target.Name) is self.target:
+            return self.target
+        wanted = {o.Name for o in self.sources}
+        for obj in app_result.find_results(self.doc):
+            if {o.Name for o in obj.Sources} == wanted:
+                return obj
+        return None
+
+    def _load_result(self):
+        """mesh.npz + report.json -> the result object, in one undoable transaction."""
+        for name in ("mesh.npz", "report.json"):
+            if not os.path.exists(os.path.join(self.outdir, name)):
+                raise OSError("{} is missing".format(name))
+        doc = self.doc
+        doc.openTransaction("ShipMesh: mesh for class")
+        try:
+            obj = self._target()
+            if obj is None:
+                obj = make_result(doc)
+            app_result.apply_run(obj, self.outdir, self.sources, self.options_used.to_dict())
+            doc.recompute()
+        except Exception:
+            doc.abortTransaction()
+            raise
+        doc.commitTransaction()
+        self.result = obj
+        self.target = obj
+        self.fill_defects()
+
+    # -- defects --------------------------------------------------------------------------------
+    def fill_defects(self):
+        table = self.form.tw_defects
+        table.blockSignals(True)
+        table.setRowCount(0)
+        listed = app_result.defects(self.result) if self.result is not None else []
+        table.setRowCount(len(listed))
+        for row, d in enumerate(listed):
+            min_angle = d.get("min_angle")
+            area = d.get("area")
+            cells = [str(d.get("elements", "")), str(d.get("degenerate", "")),
+                     "" if min_angle is None else "{:.1f}".format(min_angle),
+                     "" if area is None else "{:.0f}".format(area),
+                     ", ".join(str(p) for p in d.get("plates") or [])]
+            for col, text in enumerate(cells):
+                table.setItem(row, col, QtWidgets.QTableWidgetItem(text))
+        table.resizeColumnsToContents()
+        table.blockSignals(False)
+        self.form.pb_next.setEnabled(bool(listed))
+        self.form.gb_defects.setTitle("Defects (worst first): {}".format(len(listed)))
+
+    def _defect_chosen(self):
+        rows = {i.row() for i in self.form.tw_defects.selectedItems()}
+        if rows and self.result is not None:
+            defect = gui_defects.show(self.result, min(rows))
+            if defect is not None:
+                self.form.l_stage.setText("Defect {}: {}".format(min(rows) + 1,
+                                                                 gui_defects.describe(defect)))
+
+    def show_defect(self, row):
+        """Choose row ``row`` of the defect table (zooms and selects, as a click does)."""
+        self.form.tw_defects.selectRow(row)
+
+    def next_defect(self):
+        if self.result is None:
+            return None
+        index = gui_defects.next_index(self.result)
+        if index is not None:
+            self.form.tw_defects.clearSelection()
+            self.show_defect(index)
+        return index
+
+
+_panel = []  # the open Mesh for class panel (one at a time, like every task dialog)
+
+
+def active_panel():
+    """The open Mesh for class panel, or None."""
+    if _panel and FreeCADGui.Control.activeDialog():
+        return _panel[0]
+    return None
+
+
+def open_panel(doc=None, objects=None, target=None):
+    """Show the panel; returns it (the one already open, if any), or None when another task
+    dialog is open (closing that is the user's decision)."""
+    panel = active_panel()
+    if panel is not None:
+        return panel
+    if FreeCADGui.Control.activeDialog():
+        FreeCAD.Console.PrintWarning("ShipMesh: close the open task dialog first\n")
+        return None
+    panel = TaskMeshPanel(doc, objects, target)
+    _panel[:] = [panel]
+    FreeCADGui.Control.showDialog(panel)
+    return panel

@@ -1,0 +1,355 @@
+"""The ShipMeshResult's 3D view: quads drawn as quads, coloured by quality, degenerate triangles
+standing out in every colour mode.
+
+One SoCoordinate3 holds the nodes; faces are one SoIndexedFaceSet (4-index quads, then 3-index
+triangles) with a per-face colour; element edges, beams, degenerate outlines and the focused defect
+are SoIndexedLineSets over the same coordinates. Every index array is built with numpy and handed
+to Coin in one setValues call, so 130,000 elements draw in about a second.
+"""
+
+import numpy as np
+
+import FreeCAD
+import FreeCADGui
+from pivy import coin
+
+from ..app import result as app_result
+from . import preferences
+from . import resources
+
+COLOR_MODES = ["Conformity", "Eta", "Plate"]
+FADED = (0.93, 0.93, 0.95)
+EMISSIVE = 0.45  # share of a face colour that shows whatever the lighting
+
+
+def make_result(doc, name="ShipMeshResult"):
+    """Create an empty result object with its view provider (the GUI's entry point)."""
+    obj = app_result.create(doc, name)
+    if FreeCAD.GuiUp and obj.ViewObject is not None:
+        ViewProviderShipMeshResult(obj.ViewObject)
+    return obj
+
+
+def _index_list(connectivity):
+    """Coin coordIndex of (E, k) connectivity: k indices then -1 per row, as a flat list."""
+    if len(connectivity) == 0:
+        return []
+    rows = np.hstack([connectivity, np.full((len(connectivity), 1), -1, dtype=np.int64)])
+    return rows.ravel().tolist()
+
+
+def unique_edges(shell):
+    """(E, 2) unique element edges of the shell elements, each once."""
+    parts = [np.stack([q, np.roll(q, -1, axis=1)], axis=2).reshape(-1, 2)
+             for q in (shell.quads, shell.triangles) if len(q)]
+    if not parts:
+        return np.zeros((0, 2), dtype=np.int64)
+    edges = np.sort(np.concatenate(parts), axis=1)
+    keys = np.unique(edges[:, 0] * (len(shell.nodes) + 1) + edges[:, 1])
+    return np.stack([keys // (len(shell.nodes) + 1), keys % (len(shell.nodes) + 1)], axis=1)
+
+
+def element_edges(shell, indices):
+    """(E, 2) edges of the given shell elements (quads-first numbering)."""
+    idx = np.asarray(indices, dtype=np.int64)
+    nq = len(shell.quads)
+    parts = []
+    for conn in (shell.quads[idx[idx < nq]], shell.triangles[idx[idx >= nq] - nq]):
+        if len(conn):
+            parts.append(np.stack([conn, np.roll(conn, -1, axis=1)], axis=2).reshape(-1, 2))
+    return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
+
+
+def _hsv_to_rgb(h, s, v):
+    i = np.floor(h * 6.0).astype(int) % 6
+    f = h * 6.0 - np.floor(h * 6.0)
+    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
+    table = np.stack([np.stack(c, axis=-1) for c in
+                      ((v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q))])
+    return table[i, np.arange(len(h))]
+
+
+def eta_colors(eta):
+    """Red (eta 0) through yellow (0.5) to green (1)."""
+    e = np.clip(np.nan_to_num(eta, nan=0.0), 0.0, 1.0)[:, None]
+    red, yellow, green = (np.array(c) for c in ((0.85, 0.12, 0.1), (0.98, 0.85, 0.2),
+                                                (0.2, 0.68, 0.3)))
+    low = red + (yellow - red) * (e / 0.5)
+    high = yellow + (green - yellow) * ((e - 0.5) / 0.5)
+    return np.where(e < 0.5, low, high)
+
+
+def plate_colors(n_plates):
+    """Distinct soft colours, one per plate (golden-ratio hues)."""
+    hue = (np.arange(n_plates) * 0.618033988749895 + 0.1) % 1.0
+    return _hsv_to_rgb(hue, np.full(n_plates, 0.42), np.full(n_plates, 0.93))
+
+
+def face_colors(shell, flags, mode, colors, highlight=False):
+    """(Q+T, 3) colour of every shell element in the given mode (quads first)."""
+    n = shell.n_shells
+    neutral = np.asarray(colors["ColorNeutral"])
+    if highlight:
+        out = np.tile(np.asarray(FADED), (n, 1))
+    elif mode == "Eta":
+        out = np.tile(neutral, (n, 1))
+        quads = ~np.isnan(flags.eta)
+        out[quads] = eta_colors(flags.eta[quads])
+    elif mode == "Plate":
+        out = plate_colors(max(len(shell.plate_ids), 1))[flags.plate]
+    else:
+        out = np.tile(neutral, (n, 1))
+        out[flags.regular] = colors["ColorRegular"]
+        out[~flags.conforming] = colors["ColorNonConforming"]  # degenerate ones too: red
+    if mode != "Conformity" or highlight:
+        out[flags.degenerate] = colors["ColorDegenerate"]
+    return out
+
+
+class ViewProviderShipMeshResult:
+    """View provider proxy; the scene is rebuilt from the result's mesh, never pickled."""
+
+    def __init__(self, vobj):
+        vobj.Proxy = self
+        self.setup(vobj)
+
+    def setup(self, vobj):
+        def add(kind, name, tooltip):
+            if name not in vobj.PropertiesList:
+                vobj.addProperty(kind, name, "ShipMesh", tooltip)
+                return True
+            return False
+
+        if add("App::PropertyEnumeration", "ColorMode",
+               "Conformity: non-conforming red, regular quads green; Eta: quad quality; "
+               "Plate: one colour per plate. Degenerate triangles stand out in every mode."):
+            vobj.ColorMode = COLOR_MODES
+            vobj.ColorMode = "Conformity"
+        if add("App::PropertyBool", "ShowElementEdges", "Draw the edges of every element"):
+            vobj.ShowElementEdges = True
+        if add("App::PropertyBool", "HighlightDegenerate",
+               "Fade every element but the degenerate triangles"):
+            vobj.HighlightDegenerate = False
+        if add("App::PropertyFloat", "DegenerateLineWidth", "Width of degenerate outlines"):
+            vobj.DegenerateLineWidth = 4.0
+
+    # -- scene --------------------------------------------------------------------------------
+    def attach(self, vobj):
+        self.setup(vobj)
+        self.ViewObject = vobj
+        self.Object = vobj.Object
+        self.face_rgb = np.zeros((0, 3))
+        self.root = coin.SoSeparator()
+        hints = coin.SoShapeHints()
+        hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
+        hints.shapeType = coin.SoShapeHints.UNKNOWN_SHAPE_TYPE  # two-sided lighting for shells
+        self.coords = coin.SoCoordinate3()
+        self.root.addChild(hints)
+        self.root.addChild(self.coords)
+
+        faces = coin.SoSeparator()
+        offset = coin.SoPolygonOffset()  # faces behind their edges
+        offset.factor = 1.0
+        offset.units = 1.0
+        binding = coin.SoMaterialBinding()
+        binding.value = coin.SoMaterialBinding.PER_FACE
+        self.material = coin.SoMaterial()
+        self.faces = coin.SoIndexedFaceSet()
+        for node in (offset, binding, self.material, self.faces):
+            faces.addChild(node)
+        self.root.addChild(faces)
+
+        self.edge_switch = coin.SoSwitch()
+        self.edge_color, self.edges = self._line_group(self.edge_switch, 1.0)
+        self.root.addChild(self.edge_switch)
+        beams = coin.SoSeparator()
+        self.beam_color, self.beams = self._line_group(beams, 3.0)
+        self.root.addChild(beams)
+        degenerate = coin.SoSeparator()
+        self.degenerate_color, self.degenerate_lines = self._line_group(degenerate, 4.0)
+        self.degenerate_style = degenerate.getChild(2)
+        self.root.addChild(degenerate)
+        focus = coin.SoSeparator()
+        self.focus_color, self.focus_lines = self._line_group(focus, 3.0)
+        self.focus_color.rgb = (1.0, 0.6, 0.0)
+        self.root.addChild(focus)
+        vobj.addDisplayMode(self.root, "Mesh")
+        self.rebuild()
+
+    @staticmethod
+    def _line_group(parent, width):
+        light = coin.SoLightModel()
+        light.model = coin.SoLightModel.BASE_COLOR
+        base = coin.SoBaseColor()
+        style = coin.SoDrawStyle()
+        style.lineWidth = width
+        lines = coin.SoIndexedLineSet()
+        if isinstance(parent, coin.SoSwitch):
+            group = coin.SoSeparator()
+            parent.addChild(group)
+            parent.whichChild = 0
+        else:
+            group = parent
+        for node in (light, base, style, lines):
+            group.addChild(node)
+        return base, lines
+
+    def rebuild(self):
+        """Rebuild coordinates and every index array from the result's mesh."""
+        obj = self.Object
+        shell = app_result.mesh(obj)
+        for field in (self.faces.coordIndex, self.edges.coordIndex, self.beams.coordIndex,
+                      self.degenerate_lines.coordIndex, self.focus_lines.coordIndex):
+            field.setNum(0)
+        self.coords.point.setNum(0)
+        self.face_rgb = np.zeros((0, 3))
+        if shell is None:
+            if obj.Mesh and getattr(self, "_retries", 0) < 20:
+                # reopening: the included file is extracted after the properties are restored
+                from .qt import QtCore
+
+                self._retries = getattr(self, "_retries", 0) + 1
+                QtCore.QTimer.singleShot(50, self._retry)
+            return
+        self._retries = 0
+        flags = app_result.classes(obj)
+        self.coords.point.setValues(0, len(shell.nodes), shell.nodes.astype(np.float32))
+        faces = _index_list(shell.quads) + _index_list(shell.triangles)
+        self.faces.coordIndex.setValues(0, len(faces), faces)
+        edges = _index_list(unique_edges(shell))
+        self.edges.coordIndex.setValues(0, len(edges), edges)
+        beams = _index_list(shell.beams)
+        self.beams.coordIndex.setValues(0, len(beams), beams)
+        degenerate = _index_list(element_edges(shell, np.flatnonzero(flags.degenerate)))
+        self.degenerate_lines.coordIndex.setValues(0, len(degenerate), degenerate)
+        self.recolor()
+
+    def _retry(self):
+        try:
+            self.rebuild()
+        except (ReferenceError, RuntimeError):  # the document was closed meanwhile
+            pass
+
+    def recolor(self):
+        """Apply the colour mode and preferences (cheap: only the material changes)."""
+        obj, vobj = self.Object, self.ViewObject
+        shell = app_result.mesh(obj)
+        colors = preferences.colors()
+        self.edge_color.rgb = colors["ColorEdge"]
+        self.beam_color.rgb = colors["ColorBeam"]
+        self.degenerate_color.rgb = colors["ColorDegenerate"]
+        self.degenerate_style.lineWidth = float(vobj.DegenerateLineWidth)
+        self.edge_switch.whichChild = 0 if vobj.ShowElementEdges else -1
+        if shell is None:
+            return
+        flags = app_result.classes(obj)
+        self.face_rgb = face_colors(shell, flags, str(vobj.ColorMode), colors,
+                                    bool(vobj.HighlightDegenerate))
+        rgb = self.face_rgb.astype(np.float32)
+        self.material.diffuseColor.setNum(0)
+        self.material.diffuseColor.setValues(0, len(rgb), rgb)
+        glow = (rgb * EMISSIVE).astype(np.float32)  # the colour, not the light angle, reads
+        self.material.emissiveColor.setNum(0)
+        self.material.emissiveColor.setValues(0, len(glow), glow)
+
+    def focus(self, element_indices):
+        """Outline the given elements (the chosen defect) in orange; empty clears it."""
+        shell = app_result.mesh(self.Object)
+        if shell is None or element_indices is None or len(element_indices) == 0:
+            self.focus_lines.coordIndex.setNum(0)
+            return
+        lines = _index_list(element_edges(shell, element_indices))
+        self.focus_lines.coordIndex.setNum(0)
+        self.focus_lines.coordIndex.setValues(0, len(lines), lines)
+
+    def count_faces(self, rgb, tol=1e-3):
+        """How many faces are drawn in colour ``rgb`` (tests and the defect summary use it)."""
+        if len(self.face_rgb) == 0:
+            return 0
+        return int(np.count_nonzero(np.all(np.abs(self.face_rgb - np.asarray(rgb)) < tol,
+                                           axis=1)))
+
+    # -- FreeCAD view provider interface --------------------------------------------------------
+    def getDisplayModes(self, vobj):
+        return ["Mesh"]
+
+    def getDefaultDisplayMode(self):
+        return "Mesh"
+
+    def setDisplayMode(self, mode):
+        return mode
+
+    def updateData(self, obj, prop):
+        if prop == "Mesh" and hasattr(self, "root"):
+            self.rebuild()
+        elif prop == "OutOfDate" and hasattr(self, "ViewObject"):
+            self.ViewObject.signalChangeIcon()
+
+    def onChanged(self, vobj, prop):
+        if not hasattr(self, "root"):
+            return
+        if prop in ("ColorMode", "HighlightDegenerate", "ShowElementEdges",
+                    "DegenerateLineWidth"):
+            self.recolor()
+
+    def getIcon(self):
+        obj = getattr(self, "Object", None)
+        if obj is not None and getattr(obj, "OutOfDate", False):
+            return resources.icon("ShipMesh_ResultOutOfDate")
+        return resources.icon("ShipMesh_Result")
+
+    def setupContextMenu(self, vobj, menu):
+        from .qt import QtGui
+
+        def action(text, slot, icon=None):
+            act = QtGui.QAction(text, menu)
+            if icon:
+                act.setIcon(QtGui.QIcon(resources.icon(icon)))
+            act.triggered.connect(slot)
+            menu.addAction(act)
+
+        action("Open report", lambda: open_report(vobj.Object), "ShipMesh_OpenReport")
+        action("Next defect", lambda: FreeCADGui.runCommand("ShipMesh_NextDefect"),
+               "ShipMesh_NextDefect")
+        for mode in COLOR_MODES:
+            action("Colour by {}".format(mode.lower()),
+                   lambda checked=False, m=mode: setattr(vobj, "ColorMode", m))
+
+    def doubleClicked(self, vobj):
+        open_report(vobj.Object)
+        return True
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    def __getstate__(self):
+        return None
+
+    def __setstate__(self, state):
+        return None
+
+
+def open_report(obj):
+    """Open the result's report.html in the system browser (QDesktopServices)."""
+    from .qt import QtCore, QtGui
+
+    path = getattr(obj, "ReportHtml", "")
+    if not path:
+        FreeCAD.Console.PrintWarning("ShipMesh: {} has no report.html\n".format(obj.Label))
+        return False
+    return QtGui.QDesktopServices.openUrl(QtCore.QUrl.fromLocalFile(path))
+
+
+def zoom_to(centre, radius, view=None):
+    """Fit the 3D view to a sphere (a defect cluster): camera placement, FreeCAD 0.20 and 1.x."""
+    view = view or FreeCADGui.ActiveDocument.ActiveView
+    r = max(float(radius), 1.0) * 2.5
+    c = [float(v) for v in centre]
+    box = coin.SbBox3f(c[0] - r, c[1] - r, c[2] - r, c[0] + r, c[1] + r, c[2] + r)
+    width, height = view.getSize()
+    camera = view.getCameraNode()
+    camera.viewBoundingBox(box, float(width) / max(float(height), 1.0), 1.0)
+    view.redraw()
