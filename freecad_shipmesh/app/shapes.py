@@ -1,0 +1,712 @@
+"""Element dictionary <-> FreeCAD shapes and documents.
+
+The dictionary is what the pipeline speaks; the FreeCAD document is what the user edits. This
+module turns one into the other without losing what meshing needs: plates become faces with
+exact openings (lines and circular arcs, never polygons), warped 4-corner plates become exact
+bilinear patches, rods become line edges, response points vertices. Each document object carries
+ShipMeshId / ShipMeshKind / ShipMeshThickness so a model survives editing, saving and reopening.
+"""
+
+import math
+import os
+
+import numpy as np
+
+import FreeCAD
+import Part
+
+from ..core import dictionary as core
+from ..core.dictionary import DictionaryError
+from ..core.dictionary import ElementDictionary
+from ..core.dictionary import OutlineOpening
+from ..core.dictionary import Plate
+from ..core.dictionary import Rod
+from ..core.dictionary import Segment
+
+PROPERTY_GROUP = "ShipMesh"
+ID_PROPERTY = "ShipMeshId"
+KIND_PROPERTY = "ShipMeshKind"
+THICKNESS_PROPERTY = "ShipMeshThickness"
+RESPONSE_KIND = "response"
+OBJECT_KINDS = core.PLATE_KINDS + core.ROD_KINDS + (RESPONSE_KIND,)
+GROUP_NAMES = {"plates": "Plates", "rods": "Stiffeners", "points": "Points"}
+LABEL_PREFIX = {"plate": "Plate", "web": "Web", "flange": "Flange", "stiffener": "Stiffener",
+                "edge": "Edge", RESPONSE_KIND: "Response point"}
+POINT_TOLERANCE = 1e-3  # mm: vertices closer than this are one point
+DISCRETISE_DEFLECTION = 0.5  # mm: chord error allowed where a curve has no exact segment
+AREA_TOLERANCE = 1e-7  # relative: a built face whose area is off by more is rejected
+# What FreeCAD raises when OCC gives up: OCCError (a RuntimeError), and for face makers the
+# TypeError/ValueError its C++ exceptions are mapped to.
+OCC_FAILURES = (Part.OCCError, RuntimeError, TypeError, ValueError)
+SHAPE_FILES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
+
+
+# --- dictionary -> shapes ----------------------------------------------------------------------
+
+def _vector(xyz):
+    return FreeCAD.Vector(float(xyz[0]), float(xyz[1]), float(xyz[2]))
+
+
+def _segment_edge(segment):
+    points = [_vector(p) for p in segment.points]
+    if segment.kind == "line":
+        return Part.LineSegment(points[0], points[1]).toShape()
+    return Part.Arc(points[0], points[1], points[2]).toShape()
+
+
+def _signed_outline_area(segments, frame):
+    """Signed area (counter-clockwise about the frame's normal is positive) of a closed outline,
+    the sign being what decides whether an opening's wire must be reversed."""
+    origin, ex, ey = frame
+    normal = np.cross(ex, ey)
+    total = 0.0
+    for seg in segments:
+        p = np.asarray(seg.points, dtype=float)
+        u = (p - origin) @ ex
+        v = (p - origin) @ ey
+        total += 0.5 * (u[0] * v[-1] - u[-1] * v[0])
+        if seg.kind == "arc":
+            _, radius, sweep = core.arc_geometry(p[0], p[1], p[2])
+            bulge = 0.5 * radius**2 * (sweep - math.sin(sweep))
+            turn = np.dot(np.cross(p[1] - p[0], p[2] - p[1]), normal)
+            total += bulge if turn > 0 else -bulge
+    return total
+
+
+def _signed_polygon_area(corners, frame):
+    origin, ex, ey = frame
+    u = (corners - origin) @ ex
+    v = (corners - origin) @ ey
+    return 0.5 * float(np.dot(u, np.append(v[1:], v[:1])) - np.dot(v, np.append(u[1:], u[:1])))
+
+
+def _polygon_wire(corners):
+    points = [_vector(c) for c in corners]
+    return Part.makePolygon(points + points[:1])
+
+
+def _bilinear_face(corners):
+    """Exact bilinear patch through 4 corners: the ruled surface between edges 0-1 and 3-2 (both
+    run the same way) is a degree-1 x degree-1 B-spline whose poles are the corners, i.e. the
+    bilinear interpolation itself. makeFilledFace would only approximate it (GeomPlate)."""
+    first = Part.LineSegment(_vector(corners[0]), _vector(corners[1])).toShape()
+    second = Part.LineSegment(_vector(corners[3]), _vector(corners[2])).toShape()
+    return Part.makeRuledSurface(first, second)
+
+
+def _as_face(shape):
+    """OCC builders may hand back a Shell or Compound holding the one face we asked for."""
+    if shape.ShapeType == "Face":
+        return shape
+    faces = shape.Faces
+    if len(faces) != 1:
+        raise Part.OCCError("expected one face, got {} faces".format(len(faces)))
+    return faces[0]
+
+
+def _checked(face, expected_area):
+    face = _as_face(face)
+    if not face.isValid():
+        return None
+    scale = max(abs(expected_area), 1e-300)
+    if abs(face.Area - expected_area) > AREA_TOLERANCE * scale + 1e-9:
+        return None
+    return face
+
+
+def _planar_face(corners, frame, inner_wires, expected_area):
+    outer = _polygon_wire(corners)
+    wires = [outer] + inner_wires
+    face = None
+    try:
+        face = _checked(Part.Face(wires) if inner_wires else Part.Face(outer), expected_area)
+    except OCC_FAILURES:
+        face = None
+    if face is None and inner_wires:
+        # FaceMakerBullseye sorts and orients the wires itself: a second opinion.
+        try:
+            face = _checked(Part.Face(wires, "Part::FaceMakerBullseye"), expected_area)
+        except OCC_FAILURES:
+            face = None
+    if face is None:
+        # Corners coplanar to the dictionary's tolerance (1e-6 relative) may still be off
+        # OCC's 1e-7 mm: put them on the frame plane, where the openings already are.
+        origin, ex, ey = frame
+        normal = np.cross(ex, ey)
+        flat = corners - np.outer((corners - origin) @ normal, normal)
+        outer = _polygon_wire(flat)
+        try:
+            face = _checked(Part.Face([outer] + inner_wires) if inner_wires
+                            else Part.Face(outer), expected_area)
+        except OCC_FAILURES:
+            face = None
+    return face
+
+
+def plate_face(dictionary, plate):
+    """The plate as one valid Part.Face: planar with exact openings, or a bilinear patch where
+    the 4 corners are warped. Raises DictionaryError naming the plate where OCC fails."""
+    name = "plate {}".format(plate.id)
+    try:
+        corners = np.array([dictionary.points[c] for c in plate.corners], dtype=float)
+    except KeyError as exc:
+        raise DictionaryError("{}: corner point id {} does not exist".format(name, exc)) from None
+    if len(corners) < 3:
+        raise DictionaryError("{}: has {} corners, needs 3 or more".format(name, len(corners)))
+    try:
+        if core.warp_of(corners) > core.WARP_TOLERANCE:
+            if len(corners) != 4:
+                raise DictionaryError("{}: {} corners not in one plane (only 4-corner plates "
+                                      "may be warped)".format(name, len(corners)))
+            if plate.openings:
+                raise DictionaryError("{}: openings in a warped plate are not supported".format(
+                    name))
+            face = _as_face(_bilinear_face(corners))
+            if not face.isValid():
+                raise DictionaryError("{}: OCC built an invalid warped face".format(name))
+            return face
+        frame = core.frame_of(corners)
+        outer_sense = _signed_polygon_area(corners, frame)
+        inner_wires = []
+        for k, opening in enumerate(plate.openings):
+            segments = opening.segments(frame)
+            wire = Part.Wire([_segment_edge(s) for s in segments])
+            if not wire.isClosed():
+                raise DictionaryError("{} opening {}: outline is not closed".format(name, k + 1))
+            if _signed_outline_area(segments, frame) * outer_sense > 0:
+                wire.reverse()
+            inner_wires.append(wire)
+        area = abs(outer_sense) - sum(core.opening_area(o, frame) for o in plate.openings)
+        face = _planar_face(corners, frame, inner_wires, area)
+    except (Part.OCCError, RuntimeError, ValueError, ZeroDivisionError) as exc:
+        if isinstance(exc, DictionaryError):
+            raise
+        raise DictionaryError("{}: OCC could not build its face: {}".format(name, exc)) from None
+    if face is None:
+        raise DictionaryError("{}: OCC could not build a valid face of the expected area (do its "
+                              "openings overlap each other or its outline?)".format(name))
+    return face
+
+
+def plate_faces(dictionary):
+    """[(plate id, Part.Face)] for every plate, without a document (for the refinement stage)."""
+    return [(pid, plate_face(dictionary, plate)) for pid, plate in dictionary.plates.items()]
+
+
+def rod_edge(dictionary, rod):
+    """The rod as a straight Part.Edge."""
+    name = "{} {}".format(rod.kind, rod.id)
+    try:
+        a, b = dictionary.rod_array(rod)
+    except KeyError as exc:
+        raise DictionaryError("{}: end point id {} does not exist".format(name, exc)) from None
+    except ValueError:
+        raise DictionaryError("{}: needs 2 end points, has {}".format(
+            name, len(rod.ends))) from None
+    try:
+        return Part.LineSegment(_vector(a), _vector(b)).toShape()
+    except Part.OCCError as exc:
+        raise DictionaryError("{}: OCC could not build its edge: {}".format(name, exc)) from None
+
+
+def rod_edges(dictionary):
+    """[(rod id, Part.Edge)] for every rod."""
+    return [(rid, rod_edge(dictionary, rod)) for rid, rod in dictionary.rods.items()]
+
+
+def response_vertices(dictionary):
+    """[(response point id, Part.Vertex)] for every response point."""
+    return [(pid, Part.Vertex(_vector(xyz))) for pid, xyz in dictionary.response_points.items()]
+
+
+def _object_name(prefix, element_id):
+    clean = "".join(c if c.isalnum() and c.isascii() else "_" for c in str(element_id))
+    return "{}_{}".format(prefix, clean)
+
+
+def _tag(obj, element_id, kind, thickness, kinds):
+    obj.addProperty("App::PropertyString", ID_PROPERTY, PROPERTY_GROUP,
+                    "Id of this element in the element dictionary")
+    obj.addProperty("App::PropertyEnumeration", KIND_PROPERTY, PROPERTY_GROUP,
+                    "What the mesher makes of this object")
+    obj.addProperty("App::PropertyFloat", THICKNESS_PROPERTY, PROPERTY_GROUP,
+                    "Plate thickness in mm (0: not given)")
+    setattr(obj, ID_PROPERTY, str(element_id))
+    setattr(obj, KIND_PROPERTY, list(kinds))
+    setattr(obj, KIND_PROPERTY, kind)
+    setattr(obj, THICKNESS_PROPERTY, float(thickness or 0.0))
+
+
+def build_document(dictionary, doc=None, name=None):
+    """One Part::Feature per plate, rod and response point, tagged and grouped, in one undoable
+    transaction. Shapes are built first, so a bad dictionary leaves the document untouched."""
+    for plate in dictionary.plates.values():
+        if plate.kind not in core.PLATE_KINDS:
+            raise DictionaryError("plate {}: unknown kind {!r} (one of {})".format(
+                plate.id, plate.kind, core.PLATE_KINDS))
+    for rod in dictionary.rods.values():
+        if rod.kind not in core.ROD_KINDS:
+            raise DictionaryError("rod {}: unknown kind {!r} (one of {})".format(
+                rod.id, rod.kind, core.ROD_KINDS))
+    faces = plate_faces(dictionary)
+    edges = rod_edges(dictionary)
+    vertices = response_vertices(dictionary)
+    if doc is None:
+        doc = FreeCAD.newDocument(_object_name("ShipMesh", name or dictionary.name or "model"))
+        label = name or dictionary.name
+        if label:
+            doc.Label = label
+    doc.openTransaction("Build ship structure")
+    try:
+        plates_group = doc.addObject("App::DocumentObjectGroup", GROUP_NAMES["plates"])
+        rods_group = doc.addObject("App::DocumentObjectGroup", GROUP_NAMES["rods"])
+        points_group = doc.addObject("App::DocumentObjectGroup", GROUP_NAMES["points"])
+        members = {"plates": [], "rods": [], "points": []}
+        for pid, face in faces:
+            plate = dictionary.plates[pid]
+            obj = doc.addObject("Part::Feature", _object_name("Plate", pid))
+            obj.Label = "{} {}".format(LABEL_PREFIX[plate.kind], pid)
+            obj.Shape = face
+            _tag(obj, pid, plate.kind, plate.thickness, core.PLATE_KINDS)
+            members["plates"].append(obj)
+        for rid, edge in edges:
+            rod = dictionary.rods[rid]
+            obj = doc.addObject("Part::Feature", _object_name("Rod", rid))
+            obj.Label = "{} {}".format(LABEL_PREFIX[rod.kind], rid)
+            obj.Shape = edge
+            _tag(obj, rid, rod.kind, None, core.ROD_KINDS)
+            members["rods"].append(obj)
+        for pid, vertex in vertices:
+            obj = doc.addObject("Part::Feature", _object_name("Response", pid))
+            obj.Label = "{} {}".format(LABEL_PREFIX[RESPONSE_KIND], pid)
+            obj.Shape = vertex
+            _tag(obj, pid, RESPONSE_KIND, None, (RESPONSE_KIND,))
+            members["points"].append(obj)
+        # One assignment per group: addObject() one by one is quadratic in the group's size.
+        plates_group.Group = members["plates"]
+        rods_group.Group = members["rods"]
+        points_group.Group = members["points"]
+        doc.recompute()
+    except Exception:
+        doc.abortTransaction()
+        raise
+    doc.commitTransaction()
+    return doc
+
+
+# --- shapes -> dictionary ----------------------------------------------------------------------
+
+def _xyz(vector):
+    return (float(vector[0]), float(vector[1]), float(vector[2]))
+
+
+def _off_line(p, a, b):
+    """Distance of p from the line through a and b, and whether p projects between them
+    (pure Python: these run per vertex, where numpy's call overhead dominates)."""
+    chord = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+    offset = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
+    length2 = chord[0] ** 2 + chord[1] ** 2 + chord[2] ** 2
+    if length2 == 0.0:
+        return math.dist(p, a), False
+    t = (offset[0] * chord[0] + offset[1] * chord[1] + offset[2] * chord[2]) / length2
+    foot = (a[0] + t * chord[0], a[1] + t * chord[1], a[2] + t * chord[2])
+    return math.dist(p, foot), 0.0 <= t <= 1.0
+
+
+class _PointIndex:
+    """Point ids by position: vertices within the tolerance share one id. A grid hash of cells
+    4 tolerances wide, shifted off round numbers, so most lookups visit one cell only."""
+
+    def __init__(self, tolerance):
+        self.tolerance = max(float(tolerance), 1e-12)
+        self.size = 4.0 * self.tolerance
+        self.shift = self.size / math.pi
+        self.cells = {}
+        self.points = {}
+
+    def _ranges(self, xyz):
+        out = []
+        for c in xyz:
+            f = (c + self.shift) / self.size
+            i = math.floor(f)
+            r = f - i
+            out.append((i - 1, i) if r < 0.25 else (i, i + 1) if r > 0.75 else (i,))
+        return out
+
+    def add(self, xyz):
+        rx, ry, rz = self._ranges(xyz)
+        for i in rx:
+            for j in ry:
+                for k in rz:
+                    for pid in self.cells.get((i, j, k), ()):
+                        if math.dist(self.points[pid], xyz) <= self.tolerance:
+                            return pid
+        pid = str(len(self.points) + 1)
+        self.points[pid] = xyz
+        key = tuple(math.floor((c + self.shift) / self.size) for c in xyz)
+        self.cells.setdefault(key, []).append(pid)
+        return pid
+
+    def arrays(self):
+        return {pid: np.array(xyz, dtype=float) for pid, xyz in self.points.items()}
+
+
+class _Reader:
+    """Collects plates, rods and response points from shapes, naming each by its source."""
+
+    def __init__(self, web_ratio, default_thickness, tolerance, warnings):
+        self.web_ratio = web_ratio
+        self.default_thickness = default_thickness
+        self.tolerance = tolerance
+        self.warnings = warnings
+        self.index = _PointIndex(tolerance)
+        self.result = ElementDictionary()
+
+    def warn(self, message):
+        if self.warnings is None:
+            FreeCAD.Console.PrintWarning("ShipMesh: {}\n".format(message))
+        else:
+            self.warnings.append(message)
+
+    # - edges and wires -
+
+    def _is_straight(self, edge):
+        t0, t1 = edge.FirstParameter, edge.LastParameter
+        a, b = _xyz(edge.valueAt(t0)), _xyz(edge.valueAt(t1))
+        if math.dist(a, b) <= self.tolerance:
+            return False
+        for k in range(1, 6):
+            distance, between = _off_line(_xyz(edge.valueAt(t0 + k * (t1 - t0) / 6.0)), a, b)
+            if distance > self.tolerance or not between:
+                return False
+        return True
+
+    def edge_segments(self, edge, label):
+        """Exact segments of one edge in its direction of travel (its Orientation decides)."""
+        curve = edge.Curve
+        t0, t1 = edge.FirstParameter, edge.LastParameter
+        at = edge.valueAt
+        out = []
+        if isinstance(curve, (Part.Line, Part.LineSegment)) or (
+            not isinstance(curve, Part.Circle) and self._is_straight(edge)
+        ):
+            out.append(("line", [at(t0), at(t1)]))
+        elif isinstance(curve, Part.Circle):
+            if edge.isClosed() or abs(abs(t1 - t0) - 2 * math.pi) < 1e-12:
+                tm = 0.5 * (t0 + t1)
+                out.append(("arc", [at(t0), at(0.5 * (t0 + tm)), at(tm)]))
+                out.append(("arc", [at(tm), at(0.5 * (tm + t1)), at(t1)]))
+            else:
+                out.append(("arc", [at(t0), at(0.5 * (t0 + t1)), at(t1)]))
+        else:
+            points = edge.discretize(Deflection=DISCRETISE_DEFLECTION)
+            self.warn("{}: a {} edge has no exact line or arc; discretised into {} lines".format(
+                label, type(curve).__name__, len(points) - 1))
+            out.extend(("line", [points[i], points[i + 1]]) for i in range(len(points) - 1))
+        if edge.Orientation == "Reversed":
+            out = [(kind, pts[::-1]) for kind, pts in reversed(out)]
+        return [(kind, [_xyz(p) for p in pts]) for kind, pts in out]
+
+    def wire_segments(self, wire, label):
+        segments = []
+        for edge in wire.OrderedEdges:
+            segments.extend(self.edge_segments(edge, label))
+        return segments
+
+    # - elements -
+
+    def corners_of(self, face, label):
+        segments = self.wire_segments(face.OuterWire, label)
+        if any(kind == "arc" for kind, _ in segments):
+            self.warn("{}: a plate outline has arcs; plates are polygons, so each arc becomes "
+                      "lines".format(label))
+            flat = []
+            for kind, pts in segments:
+                if kind == "arc":
+                    flat.extend(("line", pair) for pair in _arc_to_lines(pts))
+                else:
+                    flat.append((kind, pts))
+            segments = flat
+        corners = [pts[0] for _, pts in segments]
+        return self._drop_collinear(corners)
+
+    def _drop_collinear(self, corners):
+        """Vertices on the straight line of their neighbours (split edges) are not corners."""
+        changed = True
+        while changed and len(corners) > 3:
+            changed = False
+            for i in range(len(corners)):
+                distance, between = _off_line(corners[i], corners[i - 1],
+                                              corners[(i + 1) % len(corners)])
+                if distance <= self.tolerance and between:
+                    del corners[i]
+                    changed = True
+                    break
+        return corners
+
+    def add_face(self, face, label, plate_id, props):
+        name = "{} ({})".format(label, plate_id) if plate_id != label else label
+        surface = face.Surface
+        planar = isinstance(surface, Part.Plane)
+        if not planar:
+            try:
+                planar = bool(surface.isPlanar(self.tolerance))
+            except (AttributeError, Part.OCCError, RuntimeError):
+                planar = False
+        corners = self.corners_of(face, name)
+        inner = [w for w in face.Wires if not w.isSame(face.OuterWire)]
+        if not planar:
+            if len(corners) != 4 or inner:
+                raise DictionaryError(
+                    "{}: a non-planar face with {} corners{} cannot be a plate (only 4-corner "
+                    "plates may be warped)".format(name, len(corners),
+                                                   " and openings" if inner else ""))
+            if any(not self._is_straight(e) for e in face.Edges):
+                self.warn("{}: a curved 4-sided face is read as a warped plate through its 4 "
+                          "corners".format(name))
+        ids = []
+        for xyz in corners:
+            pid = self.index.add(xyz)
+            if not ids or ids[-1] != pid:
+                ids.append(pid)
+        if len(ids) > 1 and ids[0] == ids[-1]:
+            ids.pop()
+        if len(ids) < 3:
+            raise DictionaryError("{}: fewer than 3 distinct corners at tolerance {} mm".format(
+                name, self.tolerance))
+        openings = []
+        for wire in inner:
+            segs = [Segment(kind, tuple(pts))
+                    for kind, pts in self.wire_segments(wire, name)]
+            openings.append(OutlineOpening(segs))
+        kind = props.get("kind")
+        if kind not in core.PLATE_KINDS:
+            xyz = np.array([self.index.points[i] for i in ids], dtype=float)
+            kind = "web" if core.web_ratio(xyz) > self.web_ratio else "plate"
+        thickness = props.get("thickness") or self.default_thickness
+        self.result.plates[plate_id] = Plate(plate_id, ids, kind=kind, thickness=thickness,
+                                             openings=openings)
+
+    def add_free_edge(self, edge, label, rod_id, props):
+        kind = props.get("kind")
+        if kind not in core.ROD_KINDS:
+            kind = "stiffener"
+        segments = self.edge_segments(edge, label)
+        if len(segments) != 1 or segments[0][0] != "line":
+            self.warn("{}: a curved free edge becomes {} straight rods".format(
+                label, len(segments)))
+            pieces = []
+            for seg_kind, pts in segments:
+                pieces.extend(_arc_to_lines(pts) if seg_kind == "arc" else [pts])
+        else:
+            pieces = [segments[0][1]]
+        made = []
+        for a, b in pieces:
+            ends = (self.index.add(a), self.index.add(b))
+            if ends[0] == ends[1]:
+                continue
+            made.append(ends)
+        for k, ends in enumerate(made):
+            rid = rod_id if len(made) == 1 else "{}.{}".format(rod_id, k + 1)
+            rid = self.unique(rid, self.result.rods, label)
+            self.result.rods[rid] = Rod(rid, ends, kind=kind)
+
+    def unique(self, element_id, taken, label):
+        if element_id not in taken:
+            return element_id
+        n = 2
+        while "{}_{}".format(element_id, n) in taken:
+            n += 1
+        new = "{}_{}".format(element_id, n)
+        self.warn("{}: id {} is already taken, renamed {}".format(label, element_id, new))
+        return new
+
+    def add_shape(self, shape, label, props):
+        """Faces -> plates, edges on no face -> rods, vertices on no edge -> response points."""
+        if shape is None or shape.isNull():
+            return
+        base = props.get("id") or label
+        faces = shape.Faces
+        face_edges = {e.hashCode() for f in faces for e in f.Edges}
+        free_edges = [e for e in shape.Edges if e.hashCode() not in face_edges]
+        edge_vertices = {v.hashCode() for e in shape.Edges for v in e.Vertexes}
+        free_vertices = [v for v in shape.Vertexes if v.hashCode() not in edge_vertices]
+        for k, face in enumerate(faces):
+            pid = base if len(faces) == 1 else "{}.{}".format(base, k + 1)
+            pid = self.unique(pid, self.result.plates, label)
+            self.add_face(face, label, pid, props)
+        for k, edge in enumerate(free_edges):
+            rid = base if len(free_edges) == 1 else "{}.{}".format(base, k + 1)
+            self.add_free_edge(edge, label, rid, props)
+        for k, vertex in enumerate(free_vertices):
+            vid = base if len(free_vertices) == 1 else "{}.{}".format(base, k + 1)
+            vid = self.unique(vid, self.result.response_points, label)
+            self.result.response_points[vid] = np.array(vertex.Point, dtype=float)
+
+
+def _arc_to_lines(points):
+    """Chords of an arc (start, through, end) with at most DISCRETISE_DEFLECTION sagitta."""
+    p = np.asarray(points, dtype=float)
+    centre, radius, sweep = core.arc_geometry(p[0], p[1], p[2])
+    ratio = max(0.0, 1.0 - DISCRETISE_DEFLECTION / radius)
+    step = 2.0 * math.acos(ratio) if ratio < 1.0 else sweep
+    count = max(2, int(math.ceil(sweep / max(step, 1e-6))))
+    u = (p[0] - centre) / radius
+    normal = np.cross(p[1] - p[0], p[2] - p[1])
+    normal /= np.linalg.norm(normal)
+    w = np.cross(normal, u)
+    ts = np.linspace(0.0, sweep, count + 1)
+    pts = [_xyz(centre + radius * (math.cos(t) * u + math.sin(t) * w)) for t in ts]
+    pts[0], pts[-1] = _xyz(p[0]), _xyz(p[2])
+    return [[pts[i], pts[i + 1]] for i in range(count)]
+
+
+def _properties(obj):
+    """ShipMesh* properties of a document object, where it has them."""
+    props = {}
+    value = getattr(obj, ID_PROPERTY, None)
+    if isinstance(value, str) and value:
+        props["id"] = value
+    value = getattr(obj, KIND_PROPERTY, None)
+    if isinstance(value, str) and value in OBJECT_KINDS:
+        props["kind"] = value
+    value = getattr(obj, THICKNESS_PROPERTY, None)
+    if isinstance(value, (int, float)) and value > 0:
+        props["thickness"] = float(value)
+    return props
+
+
+def _global_shape(obj):
+    """The object's shape placed as the user sees it (App::Part containers included)."""
+    shape = obj.Shape
+    own = getattr(obj, "Placement", None)
+    try:
+        placement = obj.getGlobalPlacement()
+    except (AttributeError, RuntimeError):
+        return shape
+    if own is None:
+        return shape
+    extra = placement.multiply(own.inverse())
+    if extra.isIdentity():
+        return shape
+    shape = shape.copy()
+    shape.Placement = extra.multiply(shape.Placement)
+    return shape
+
+
+def _has_shape(obj):
+    """A shape of its own: groups answer .Shape too (a compound of their members), so only a
+    Part::Feature or an object with a Shape property counts."""
+    is_derived = getattr(obj, "isDerivedFrom", None)
+    if is_derived is None:
+        return False
+    if is_derived("Part::Feature"):
+        return True
+    return "Shape" in getattr(obj, "PropertiesList", ()) and isinstance(
+        getattr(obj, "Shape", None), Part.Shape)
+
+
+def _is_container(obj):
+    return not _has_shape(obj) and isinstance(getattr(obj, "Group", None), list)
+
+
+def _document_leaves(doc):
+    """Objects with a shape that no other shape object consumes (a Cut's tools are not plates)."""
+    out = []
+    for obj in doc.Objects:
+        if not _has_shape(obj):
+            continue
+        if any(_has_shape(parent) for parent in obj.InList):
+            continue
+        out.append(obj)
+    return out
+
+
+def _read_shape_file(path):
+    try:
+        shape = Part.read(str(path))
+    except (Part.OCCError, RuntimeError, OSError) as exc:
+        raise DictionaryError("{}: cannot be read: {}".format(path, exc)) from None
+    return shape
+
+
+def _add_object(obj, sink):
+    key = "{}#{}".format(obj.Document.Name, obj.Name)
+    sink.append((key, obj.Label, _global_shape(obj), _properties(obj)))
+
+
+def _sources(source, sink):
+    """Flatten a selection into (key, label, shape, properties) entries."""
+    if source is None:
+        return
+    if isinstance(source, (str, os.PathLike)):
+        path = os.fspath(source)
+        ext = os.path.splitext(path)[1].lower()
+        label = os.path.splitext(os.path.basename(path))[0]
+        if ext == ".fcstd":
+            open_before = {d.FileName: d for d in FreeCAD.listDocuments().values()}
+            doc = open_before.get(os.path.abspath(path))
+            opened = doc is None
+            if opened:
+                doc = FreeCAD.openDocument(path)
+            try:
+                _sources(doc, sink)
+            finally:
+                if opened:
+                    FreeCAD.closeDocument(doc.Name)
+            return
+        if ext not in SHAPE_FILES:
+            raise DictionaryError("{}: unknown file type {!r} (one of {})".format(
+                path, ext, ", ".join(SHAPE_FILES + (".FCStd",))))
+        sink.append((path, label, _read_shape_file(path), {}))
+        return
+    if isinstance(source, Part.Shape):
+        sink.append((id(source), "shape {}".format(len(sink) + 1), source, {}))
+        return
+    if isinstance(source, FreeCAD.Document):
+        for obj in _document_leaves(source):
+            _add_object(obj, sink)
+        return
+    if isinstance(source, (list, tuple, set)):
+        for item in source:
+            _sources(item, sink)
+        return
+    if _has_shape(source):
+        _add_object(source, sink)
+        return
+    if _is_container(source):
+        for member in source.Group:
+            _sources(member, sink)
+        return
+    raise DictionaryError("{}: has no shape to mesh".format(
+        getattr(source, "Label", repr(source))))
+
+
+def dictionary_from_document(source, web_ratio=core.DEFAULT_WEB_RATIO, default_thickness=None,
+                             tolerance=POINT_TOLERANCE, warnings=None):
+    """Element dictionary from a document, objects, groups, shapes or shape/FCStd files.
+
+    Planar faces are plates (inner wires exact openings), non-planar 4-corner faces warped
+    plates, edges on no face rods, vertices on no edge response points. ShipMesh* properties
+    give ids, kinds and thickness; otherwise ids come from Labels and webs from web_ratio.
+    Vertices within `tolerance` mm share one point. Warnings go to the `warnings` list when
+    given, else to the FreeCAD console.
+    """
+    items = []
+    _sources(source, items)
+    reader = _Reader(web_ratio, default_thickness, tolerance, warnings)
+    seen = set()
+    for key, label, shape, props in items:
+        if key in seen:
+            continue
+        seen.add(key)
+        reader.add_shape(shape, label, props)
+    result = reader.result
+    if not (result.plates or result.rods or result.response_points):
+        raise DictionaryError("nothing meshable selected")
+    result.points = reader.index.arrays()
+    if isinstance(source, FreeCAD.Document):
+        result.name = source.Label
+    elif isinstance(source, (str, os.PathLike)):
+        result.name = os.path.splitext(os.path.basename(os.fspath(source)))[0]
+    return result
