@@ -25,6 +25,7 @@ from . import shapes  # noqa: E402
 
 CONFLICT_FRACTION = 0.25  # a strip line closer than this many strip widths to an opening is cut
 MERGE_FRACTION = 0.5  # virtual stiffeners closer than this many strip widths are merged
+JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 
 
 def _vec(p):
@@ -258,6 +259,7 @@ def refine(dictionary, options=None, progress=None):
     except Part.OCCError as exc:
         raise DictionaryError("the general fuse failed: {}".format(exc)) from None
     t_fuse = time.perf_counter() - t_fuse
+    pieces = [p if p else [shape] for p, shape in zip(pieces, inputs)]  # untouched: itself
     say(0.8, "fused in {:.2f} s".format(t_fuse))
     n_f, n_l, n_r = len(faces), len(lines), len(rods)
     face_owner = {}
@@ -359,7 +361,20 @@ def refine(dictionary, options=None, progress=None):
         max_size=max_size,
         tolerance=tol,
         report=report,
+        plate_normal={pid: _normal(dictionary, p) for pid, p in dictionary.plates.items()},
     )
+
+
+def _normal(dictionary, plate):
+    _, ex, ey = dictionary.plate_frame(plate)
+    n = np.cross(ex, ey)
+    return n / np.linalg.norm(n)
+
+
+def _near(box, xyz, reach):
+    return (box.XMin - reach <= xyz[0] <= box.XMax + reach
+            and box.YMin - reach <= xyz[1] <= box.YMax + reach
+            and box.ZMin - reach <= xyz[2] <= box.ZMax + reach)
 
 
 def _compound_without(result, face_keys):
@@ -385,26 +400,26 @@ def _repairs(dictionary, rod_ids, result, result_faces, tol):
     coords = np.array([tuple(v.Point) for v in result.Vertexes]) if result.Vertexes else None
     if coords is None:
         return repairs
-    face_vertex_keys = {_key(v) for f in result_faces for v in f.Vertexes}
-    faces_only = Part.Compound(result_faces)
-    for pid, xyz in dictionary.points.items():
-        d = np.linalg.norm(coords - xyz, axis=1)
-        k = int(np.argmin(d))
-        if 1e-7 < d[k] <= tol * 1.0001:
-            repairs.append({"kind": "joined", "point": pid, "moved": round(float(d[k]), 6),
-                            "at": [round(float(c), 3) for c in coords[k]]})
+    reach = 10.0 * max(tol, 1e-3)
+    ids = list(dictionary.points)
+    xyz_all = np.array([dictionary.points[p] for p in ids]).reshape(-1, 3)
+    for vertex, xyz in zip(result.Vertexes, coords):
+        if vertex.Tolerance <= JOIN_TOLERANCE_FLOOR:
+            continue
+        near = np.flatnonzero(np.linalg.norm(xyz_all - xyz, axis=1) <= vertex.Tolerance * 1.01)
+        repairs.append({"kind": "joined", "points": [ids[k] for k in near],
+                        "gap": round(float(vertex.Tolerance), 6),
+                        "at": [round(float(c), 3) for c in xyz]})
     for rid in rod_ids:
-        rod = dictionary.rods[rid]
-        for end in rod.ends:
+        for end in dictionary.rods[rid].ends:
             xyz = dictionary.points[end]
-            d = np.linalg.norm(coords - xyz, axis=1)
-            k = int(np.argmin(d))
-            if _key(result.Vertexes[k]) in face_vertex_keys or d[k] > tol:
-                continue
-            gap = faces_only.distToShape(Part.Vertex(_vec(xyz)))[0]
-            if tol < gap <= 10.0 * max(tol, 1e-3):
+            probe = Part.Vertex(_vec(xyz))
+            gaps = [f.distToShape(probe)[0] for f in result_faces
+                    if _near(f.BoundBox, xyz, reach)]
+            gaps = [g for g in gaps if tol < g <= reach]
+            if gaps:
                 repairs.append({"kind": "not joined", "rod": rid, "point": end,
-                                "gap": round(gap, 6), "tolerance": tol,
+                                "gap": round(min(gaps), 6), "tolerance": tol,
                                 "at": [round(float(c), 3) for c in xyz]})
     return repairs
 

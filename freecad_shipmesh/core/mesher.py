@@ -180,7 +180,7 @@ def solve_segments(model, mapped, target):
     for _ in range(3):
         for _ in range(400):
             changed = False
-            for s, (_, sides) in active.items():
+            for _, sides in active.values():
                 for a, b in ((0, 2), (1, 3)):
                     na = sum(seg[c] for c in sides[a])
                     nb = sum(seg[c] for c in sides[b])
@@ -414,6 +414,14 @@ def _extract(model, refined):
             beam_rod.append(np.full(len(conn), rod_index[rod], dtype=np.int64))
     quads = np.vstack(quads) if quads else np.zeros((0, 4), np.int64)
     tris = np.vstack(tris) if tris else np.zeros((0, 3), np.int64)
+    quad_plate = np.concatenate(quad_plate) if quad_plate else np.zeros(0, np.int64)
+    tri_plate = np.concatenate(tri_plate) if tri_plate else np.zeros(0, np.int64)
+    normals = np.array([refined.plate_normal.get(p, (0.0, 0.0, 0.0)) for p in plate_ids]
+                       ).reshape(-1, 3)
+    quads = _oriented(nodes[np.searchsorted(node_tags, quads)], quads,
+                      normals[quad_plate] if len(quads) else None)
+    tris = _oriented(nodes[np.searchsorted(node_tags, tris)], tris,
+                     normals[tri_plate] if len(tris) else None)
     quad_tags = np.concatenate(quad_tags) if quad_tags else np.zeros(0, np.int64)
     tri_tags = np.concatenate(tri_tags) if tri_tags else np.zeros(0, np.int64)
     quad_sicn = _sicn(quad_tags)
@@ -431,8 +439,8 @@ def _extract(model, refined):
         quads=index(quads),
         triangles=index(tris),
         beams=index(np.vstack(beams)) if beams else np.zeros((0, 2), np.int64),
-        quad_plate=np.concatenate(quad_plate) if quad_plate else [],
-        triangle_plate=np.concatenate(tri_plate) if tri_plate else [],
+        quad_plate=quad_plate,
+        triangle_plate=tri_plate,
         beam_rod=np.concatenate(beam_rod) if beam_rod else [],
         plate_ids=plate_ids,
         plate_kind=[refined.plate_kind[p] for p in plate_ids],
@@ -445,6 +453,21 @@ def _extract(model, refined):
         quad_sicn=quad_sicn,
         triangle_sicn=tri_sicn,
     )
+
+
+def _oriented(points, conn, normals):
+    """Connectivity with every element's normal on its plate's side: Gmsh follows each OCC
+    face's own orientation, which differs between the pieces of one plate."""
+    if normals is None or not len(conn):
+        return conn
+    if conn.shape[1] == 4:
+        n = np.cross(points[:, 2] - points[:, 0], points[:, 3] - points[:, 1])
+    else:
+        n = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    flip = np.einsum("ij,ij->i", n, normals) < 0
+    out = conn.copy()
+    out[flip, 1:] = conn[flip, 1:][:, ::-1]
+    return out
 
 
 def _sicn(element_tags):

@@ -29,6 +29,7 @@ class RefinedStructure:
     max_size: float
     tolerance: float
     report: dict = dataclasses.field(default_factory=dict)
+    plate_normal: dict = dataclasses.field(default_factory=dict)  # plate id -> unit normal (3,)
 
     def __post_init__(self):
         self.face_centroids = np.asarray(self.face_centroids, dtype=float).reshape(-1, 3)

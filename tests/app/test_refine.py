@@ -1,0 +1,177 @@
+"""Geometry refinement on real geometry: the reference files and made-up defects."""
+
+import numpy as np
+import pytest
+
+from freecad_shipmesh.freecad_path import ensure_freecad
+
+ensure_freecad()
+
+import Part  # noqa: E402
+
+from freecad_shipmesh.app import refine  # noqa: E402
+from freecad_shipmesh.core import dictionary as dm  # noqa: E402
+from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
+
+
+def make(points, plates, rods=(), response=None, tolerance=1.0):
+    d = dm.ElementDictionary(tolerance=tolerance)
+    for pid, xyz in points.items():
+        d.points[pid] = np.array(xyz, dtype=float)
+    for plate in plates:
+        d.plates[plate.id] = plate
+    for rod in rods:
+        d.rods[rod.id] = rod
+    for pid, xyz in (response or {}).items():
+        d.response_points[pid] = np.array(xyz, dtype=float)
+    return d
+
+
+def compound(refined):
+    shape = Part.Shape()
+    shape.importBrepFromString(refined.brep)
+    return shape
+
+
+def vertex_xyz(shape):
+    return np.array([tuple(v.Point) for v in shape.Vertexes])
+
+
+def has_vertex(shape, xyz, tol=1e-6):
+    return bool(np.min(np.linalg.norm(vertex_xyz(shape) - np.asarray(xyz), axis=1)) <= tol)
+
+
+def assert_no_overlaps(shape):
+    faces = shape.Faces
+    for i, a in enumerate(faces):
+        for b in faces[i + 1:]:
+            if not a.BoundBox.intersect(b.BoundBox):
+                continue
+            common = a.common(b)
+            assert common.Area < 1e-6 * min(a.Area, b.Area), "faces overlap"
+
+
+def test_girders_piercing_each_other_are_split_along_their_intersection():
+    pts = {"a": (0, -1000, 0), "b": (0, 1000, 0), "c": (0, 1000, -500), "d": (0, -1000, -500),
+           "e": (-1000, 0, 0), "f": (1000, 0, 0), "g": (1000, 0, -500), "h": (-1000, 0, -500)}
+    d = make(pts, [dm.Plate("G1", ["a", "b", "c", "d"], kind="web", thickness=10.0),
+                   dm.Plate("G2", ["e", "f", "g", "h"], kind="web", thickness=10.0)])
+    r = refine.refine(d, MeshOptions(web_strips=1))
+    shape = compound(r)
+    assert sorted(r.face_plate) == ["G1", "G1", "G2", "G2"]
+    line = [e for e in shape.Edges
+            if np.allclose(e.Vertexes[0].Point[:2], (0, 0)) and np.allclose(e.Vertexes[-1]
+                                                                          .Point[:2], (0, 0))]
+    assert len(line) == 1, "one intersection edge, shared by the four half-girders"
+    sharing = [f for f in shape.Faces if any(line[0].isSame(e) for e in f.Edges)]
+    assert len(sharing) == 4
+    assert sum(r.face_areas) == pytest.approx(2 * 2000 * 500, rel=1e-9)
+
+
+def test_coplanar_plates_overlapping_by_a_strip_are_meshed_once_and_reported():
+    pts = {"a": (0, 0, 0), "b": (1000, 0, 0), "c": (1000, 1000, 0), "d": (0, 1000, 0),
+           "e": (800, 0, 0), "f": (1800, 0, 0), "g": (1800, 1000, 0), "h": (800, 1000, 0)}
+    d = make(pts, [dm.Plate("A", ["a", "b", "c", "d"], thickness=8.0),
+                   dm.Plate("B", ["e", "f", "g", "h"], thickness=12.0)])
+    r = refine.refine(d)
+    assert sum(r.face_areas) == pytest.approx(1800 * 1000, rel=1e-9)
+    overlaps = r.report["overlaps"]
+    assert len(overlaps) == 1
+    assert overlaps[0]["area"] == pytest.approx(200 * 1000)
+    assert overlaps[0]["meshed_as"] == "B", "the thicker plate keeps the overlap"
+    assert_no_overlaps(compound(r))
+
+
+def _stiffener_short_of_plate(tolerance):
+    pts = {"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0),
+           "w1": (2000, 0, 0), "w2": (2000, 1000, 0), "w3": (2000, 1000, -400),
+           "w4": (2000, 0, -400), "s1": (0, 500, 0), "s2": (1999.5, 500, 0)}
+    plates = [dm.Plate("deck", ["a", "b", "c", "d"], thickness=10.0),
+              dm.Plate("web", ["w1", "w2", "w3", "w4"], kind="web", thickness=10.0)]
+    d = make(pts, plates, [dm.Rod("L1", ("s1", "s2"))], tolerance=tolerance)
+    return refine.refine(d, MeshOptions(web_strips=1))
+
+
+def test_stiffener_half_a_millimetre_short_is_joined_with_1mm_tolerance():
+    r = _stiffener_short_of_plate(1.0)
+    shape = compound(r)
+    rod_edges = [e for e, role in zip(shape.Edges, r.edge_role) if role == "rod"]
+    rod_end = [v for e in rod_edges for v in e.Vertexes if v.Point.x > 1999]
+    assert len(rod_end) == 1
+    web_faces = [f for f, p in zip(shape.Faces, r.face_plate) if p == "web"]
+    assert any(rod_end[0].isSame(v) for f in web_faces for v in f.Vertexes), \
+        "the stiffener's end is a vertex of the web"
+    joined = [rep for rep in r.report["repairs"] if rep["kind"] == "joined"]
+    assert len(joined) == 1 and "s2" in joined[0]["points"]
+    assert joined[0]["gap"] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_stiffener_half_a_millimetre_short_is_reported_with_0_1mm_tolerance():
+    r = _stiffener_short_of_plate(0.1)
+    shape = compound(r)
+    assert not has_vertex(shape, (2000, 500, 0), tol=1e-3)
+    assert not [rep for rep in r.report["repairs"] if rep["kind"] == "joined"]
+    gaps = [rep for rep in r.report["repairs"] if rep["kind"] == "not joined"]
+    assert len(gaps) == 1 and gaps[0]["rod"] == "L1"
+    assert gaps[0]["gap"] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_web_with_two_openings_gets_virtual_stiffeners_that_are_not_rods():
+    pts = {"a": (0, 0, 0), "b": (4000, 0, 0), "c": (4000, 0, 400), "d": (0, 0, 400)}
+    holes = [dm.ParametricOpening(1000, 200, 0, 200, 0, 80),
+             dm.ParametricOpening(3000, 200, 0, 0, 0, 100)]
+    d = make(pts, [dm.Plate("W", ["a", "b", "c", "d"], kind="web", thickness=10.0,
+                            openings=holes)])
+    r = refine.refine(d)
+    virtual = [i for i, role in enumerate(r.edge_role) if role == "virtual"]
+    assert r.report["virtual_stiffeners"] == 4
+    assert len(virtual) >= 4
+    assert all(r.edge_rod[i] is None for i in virtual)
+    assert not [rod for rod in r.edge_rod if rod is not None]
+    expected = 4000 * 400 - holes[0].area() - holes[1].area()
+    assert sum(r.face_areas) == pytest.approx(expected, rel=1e-6)
+    assert r.min_size == pytest.approx(100.0)
+
+
+def test_response_points_inside_a_plate_and_on_a_rod_become_vertices():
+    pts = {"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0),
+           "s1": (0, 500, 0), "s2": (2000, 500, 0), "p1": (0, 0, 1000), "p2": (0, 0, 2000)}
+    d = make(pts, [dm.Plate("deck", ["a", "b", "c", "d"], thickness=10.0)],
+             [dm.Rod("L", ("s1", "s2")), dm.Rod("pillar", ("p1", "p2"), kind="edge")],
+             {"in_plate": (700, 300, 0), "on_rod": (1200, 500, 0), "on_pillar": (0, 0, 1500)})
+    r = refine.refine(d)
+    shape = compound(r)
+    for xyz in d.response_points.values():
+        assert has_vertex(shape, xyz)
+    bad = make(pts, [dm.Plate("deck", ["a", "b", "c", "d"])], [], {"far": (0, 0, 5000)})
+    with pytest.raises(dm.DictionaryError, match="response point far"):
+        refine.refine(bad)
+
+
+def test_reference_every_intersection_rod_end_and_response_point_is_a_vertex(reference):
+    r = refine.refine(reference)
+    shape = compound(r)
+    xyz = vertex_xyz(shape)
+    reach = np.maximum([v.Tolerance for v in shape.Vertexes], reference.tolerance)
+    required = set()
+    for plate in reference.plates.values():
+        required.update(plate.corners)
+    for rod in reference.rods.values():
+        required.update(rod.ends)
+    missing = [p for p in required
+               if not np.any(np.linalg.norm(xyz - reference.points[p], axis=1) <= reach)]
+    assert not missing, "points that are no vertex: {}".format(missing[:10])
+    for p in reference.response_points.values():
+        assert np.any(np.linalg.norm(xyz - p, axis=1) <= reach)
+    faces = shape.Faces
+    for i, a in enumerate(faces):
+        for j in range(i + 1, len(faces)):
+            b = faces[j]
+            if a.BoundBox.intersect(b.BoundBox) and a.common(b).Area > 1e-6 * min(a.Area,
+                                                                                  b.Area):
+                pytest.fail("faces {} and {} overlap".format(i, j))
+    union = Part.Compound([refine.shapes.plate_face(reference, p)
+                           for pid, p in reference.plates.items()
+                           if pid not in r.report["strips_replaced"]])
+    overlap = sum(o["area"] for o in r.report["overlaps"])
+    assert sum(r.face_areas) == pytest.approx(union.Area - overlap, rel=1e-6)
