@@ -27,6 +27,7 @@ ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "fron
               "quasi-quad": 11}
 RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-full-quad": 3}
 MAPPED_ANGLE_TOLERANCE = 25.0  # degrees off 90 a mapped face's corner may be
+MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
 
@@ -203,12 +204,40 @@ def solve_segments(model, mapped, target):
                 break
         broken = [s for s, (_, sides) in active.items()
                   if sum(seg[c] for c in sides[0]) != sum(seg[c] for c in sides[2])
-                  or sum(seg[c] for c in sides[1]) != sum(seg[c] for c in sides[3])]
+                  or sum(seg[c] for c in sides[1]) != sum(seg[c] for c in sides[3])
+                  or _skew(sides, seg, length) > MAX_SKEW]
         if not broken:
             break
         for s in broken:
             del active[s]
     return seg, active
+
+
+def _fractions(side, seg, length):
+    """Node positions along a side (0..1), each curve divided uniformly."""
+    total = sum(length[c] for c in side)
+    out, start = [], 0.0
+    for c in side:
+        out.extend(start + length[c] * np.arange(seg[c]) / seg[c])
+        start += length[c]
+    return np.array(out[1:] if len(out) > 1 else [0.0]) / total
+
+
+def _skew(sides, seg, length):
+    """Largest shear angle (degrees) of a mapped grid whose opposite sides place their nodes
+    differently (a side made of curves of unequal spacing against a uniform one)."""
+    worst = 0.0
+    for a, b, cross in ((0, 2, (1, 3)), (1, 3, (0, 2))):
+        fa = _fractions(sides[a], seg, length)
+        fb = 1.0 - _fractions(sides[b], seg, length)[::-1]
+        if len(fa) != len(fb) or len(fa) == 0:
+            continue
+        span = 0.5 * (sum(length[c] for c in sides[a]) + sum(length[c] for c in sides[b]))
+        height = np.mean([sum(length[c] for c in sides[k]) / sum(seg[c] for c in sides[k])
+                          for k in cross])
+        shift = float(np.max(np.abs(fa - fb))) * span
+        worst = max(worst, float(np.degrees(np.arctan2(shift, height))))
+    return worst
 
 
 def fix_parity(model, seg, mapped):

@@ -87,7 +87,7 @@ def test_bad_input_exits_2_and_names_the_element(tmp_path):
 
 def test_unreadable_input_exits_2(tmp_path):
     src = tmp_path / "broken.json"
-    src.write_text("{\"Points\": {\"0\": [0, 0]}}")
+    src.write_text('{"Points": {"0": [0, 0]}}')
     done = run_cli(["mesh", str(src), "-o", str(tmp_path / "out")], tmp_path)
     assert done.returncode == 2
     assert "point 0" in done.stderr
