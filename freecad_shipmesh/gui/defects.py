@@ -5,6 +5,8 @@ metrics...), worst first (app.result.defects). The task panel's table and the Ne
 command share the position kept here, one per result object.
 """
 
+import math
+
 import FreeCAD
 import FreeCADGui
 
@@ -49,9 +51,9 @@ def show(obj, index, view=None):
     vp = getattr(obj.ViewObject, "Proxy", None) if obj.ViewObject else None
     if vp is not None and hasattr(vp, "focus"):
         vp.focus(defect.get("element_indices") or [])
-    centre, radius = defect.get("centre"), defect.get("radius")
-    if centre is not None and FreeCADGui.ActiveDocument is not None:
-        zoom_to(centre, radius or 0.0, view)
+    sphere = focus_sphere(obj, defect)
+    if sphere is not None and FreeCADGui.ActiveDocument is not None:
+        zoom_to(*sphere, view=view)
     FreeCADGui.Selection.clearSelection()
     for source, subs in app_result.source_objects_for_plates(obj, defect.get("plates") or []):
         if subs:
@@ -59,6 +61,23 @@ def show(obj, index, view=None):
         else:
             FreeCADGui.Selection.addSelection(source)
     return defect
+
+
+def focus_sphere(obj, defect, context=4.0):
+    """(centre, radius) to frame a defect: its elements' box, widened so that at least
+    ``context`` element sizes of the surrounding mesh show around it."""
+    indices = defect.get("element_indices")
+    if indices:
+        box = app_result.element_bound_box(obj, indices)
+        centre = (box.Center.x, box.Center.y, box.Center.z)
+        radius = 0.5 * box.DiagonalLength
+    elif defect.get("centre") is not None:
+        centre, radius = defect["centre"], float(defect.get("radius") or 0.0)
+    else:
+        return None
+    count, area = defect.get("elements") or 0, defect.get("area") or 0.0
+    size = math.sqrt(area / count) if count and area else radius
+    return centre, max(1.3 * radius, context * size, 1.0)
 
 
 def next_index(obj):

@@ -8,7 +8,7 @@ the same defaults as the .ui and core.options.MeshOptions.
 import FreeCAD
 
 PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/ShipMesh"
-ALGORITHMS = ("frontal-quad", "frontal", "delaunay", "meshadapt", "quasi-quad")
+ALGORITHMS = ("frontal-quad", "frontal", "delaunay", "meshadapt", "quasi-quad", "automatic")
 RECOMBINATIONS = ("blossom", "blossom-full-quad", "simple", "simple-full-quad", "none")
 COLORS = {
     # parameter: default (r, g, b) 0..255, the same as the .ui's colour buttons

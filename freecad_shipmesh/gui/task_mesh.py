@@ -67,7 +67,9 @@ def worker_command():
 
 
 def option_arguments(options):
-    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults)."""
+    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults).
+
+    The CLI has no flag for degenerate_ratio: that limit stays the pipeline's default."""
     from ..core.options import MeshOptions
 
     default = MeshOptions()
@@ -75,13 +77,12 @@ def option_arguments(options):
     for field, flag in (("tolerance", "--tolerance"), ("min_size", "--min-size"),
                         ("max_size", "--max-size"), ("algorithm", "--algorithm"),
                         ("recombination", "--recombination"), ("smoothing", "--smoothing"),
-                        ("degenerate_angle", "--degenerate-angle"),
-                        ("degenerate_ratio", "--degenerate-ratio")):
+                        ("degenerate_angle", "--degenerate-angle")):
         value = getattr(options, field)
         if value is not None and value != getattr(default, field):
             args += [flag, str(value)]
-    if options.transfinite != default.transfinite:
-        args.append("--transfinite" if options.transfinite else "--no-transfinite")
+    if not options.transfinite:
+        args.append("--no-transfinite")
     return args
 
 
@@ -383,8 +384,9 @@ class TaskMeshPanel:
         style = "color: #b00020; font-weight: bold;" if error else "color: #1b5e20;"
         self.form.l_message.setStyleSheet(style)
         self.form.l_message.setText(text)
-        (FreeCAD.Console.PrintError if error else FreeCAD.Console.PrintMessage)(
-            "ShipMesh: {}\n".format(text))
+        if text:
+            (FreeCAD.Console.PrintError if error else FreeCAD.Console.PrintMessage)(
+                "ShipMesh: {}\n".format(text))
 
     def start(self):
         """Export the input and start the worker; returns False (and says why) if it cannot."""
@@ -504,6 +506,8 @@ class TaskMeshPanel:
             if obj is None:
                 obj = make_result(doc)
             app_result.apply_run(obj, self.outdir, self.sources, self.options_used.to_dict())
+            for source in self.sources:  # as FEM does: the mesh, not the geometry under it
+                source.Visibility = False
             doc.recompute()
         except Exception:
             doc.abortTransaction()
@@ -566,12 +570,27 @@ def active_panel():
     return None
 
 
+def _alive(doc):
+    try:
+        return doc is not None and doc.Name in FreeCAD.listDocuments()
+    except ReferenceError:  # closed
+        return False
+
+
 def open_panel(doc=None, objects=None, target=None):
-    """Show the panel; returns it (the one already open, if any), or None when another task
-    dialog is open (closing that is the user's decision)."""
+    """Show the panel for ``doc``; returns it, or None when another task dialog is open (closing
+    that is the user's decision). An idle panel left open on another document is replaced."""
+    doc = doc or FreeCAD.ActiveDocument
     panel = active_panel()
     if panel is not None:
-        return panel
+        if _alive(panel.doc) and panel.doc is doc:
+            return panel
+        if panel.is_running():
+            FreeCAD.Console.PrintWarning("ShipMesh: a mesh is being made for {}; cancel it "
+                                         "first\n".format(panel.doc.Label))
+            return None
+        panel.reject()
+        FreeCADGui.Control.closeDialog()
     if FreeCADGui.Control.activeDialog():
         FreeCAD.Console.PrintWarning("ShipMesh: close the open task dialog first\n")
         return None

@@ -7,6 +7,8 @@ are SoIndexedLineSets over the same coordinates. Every index array is built with
 to Coin in one setValues call, so 130,000 elements draw in about a second.
 """
 
+import math
+
 import numpy as np
 
 import FreeCAD
@@ -344,11 +346,13 @@ def open_report(obj):
 
 
 def zoom_to(centre, radius, view=None):
-    """Fit the 3D view to a sphere (a defect cluster): camera placement, FreeCAD 0.20 and 1.x."""
+    """Fit the 3D view to the sphere (centre, radius): camera placement, FreeCAD 0.20 and 1.x
+    alike (0.20 has no viewBoundBox)."""
     view = view or FreeCADGui.ActiveDocument.ActiveView
-    r = max(float(radius), 1.0) * 2.5
+    half = max(float(radius), 1e-3) / math.sqrt(3.0)  # the box whose bounding sphere it is
     c = [float(v) for v in centre]
-    box = coin.SbBox3f(c[0] - r, c[1] - r, c[2] - r, c[0] + r, c[1] + r, c[2] + r)
+    box = coin.SbBox3f(c[0] - half, c[1] - half, c[2] - half, c[0] + half, c[1] + half,
+                       c[2] + half)
     width, height = view.getSize()
     camera = view.getCameraNode()
     camera.viewBoundingBox(box, float(width) / max(float(height), 1.0), 1.0)

@@ -47,6 +47,41 @@ def wait_for(predicate, timeout, step=0.02):
         time.sleep(step)
 
 
+def process_gone(pid, timeout=2.0):
+    """True once ``pid`` is dead: gone, or a zombie nobody reaped yet (an orphan whose new
+    parent is slow to reap it is dead all the same)."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        try:
+            with open("/proc/{}/stat".format(pid)) as handle:
+                if handle.read().rsplit(")", 1)[1].split()[0] in ("Z", "X"):
+                    return True
+        except (OSError, IndexError):
+            return True
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.05)
+
+
+def group_gone(pgid):
+    """True when no live process is left in process group ``pgid``."""
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open("/proc/{}/stat".format(entry)) as handle:
+                fields = handle.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] not in ("Z", "X"):
+            return False
+    return True
+
+
 def screenshot(name, width=1200, height=800, fit=True):
     """Save the active 3D view to build/screenshots/<name>.png; returns the path."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)

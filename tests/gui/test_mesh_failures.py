@@ -1,0 +1,173 @@
+"""Mesh for class when things go wrong: cancel, a crashing or hanging mesher, bad input,
+nothing to mesh. Each must leave FreeCAD running and the document unchanged, and say why.
+
+The misbehaving workers are tests/gui/fake_worker.py, run through task_mesh's documented
+SHIPMESH_WORKER_COMMAND hook.
+"""
+
+import pathlib
+import time
+
+import pytest
+
+import FreeCAD
+import FreeCADGui
+
+from conftest import group_gone
+from conftest import process_gone
+from conftest import wait_for
+from freecad_shipmesh.app import result as app_result
+from freecad_shipmesh.gui import task_mesh
+from test_mesh_for_class import build_sample_document
+from test_mesh_for_class import close_panel
+from test_mesh_for_class import document_fingerprint
+from test_mesh_for_class import needs_cli
+from test_mesh_for_class import open_panel_by_command
+from test_mesh_for_class import run_to_end
+
+FAKE = pathlib.Path(__file__).with_name("fake_worker.py")
+
+
+@pytest.fixture
+def sample_doc(new_doc):
+    return build_sample_document(new_doc)
+
+
+def _fake(monkeypatch, mode):
+    """Make the panel run fake_worker.py in ``mode`` through the documented test hook."""
+    monkeypatch.setenv(task_mesh.WORKER_ENV, "{} {} {}".format(
+        task_mesh.python_executable(), FAKE, mode))
+
+
+def _assert_unchanged_and_alive(doc, before):
+    assert document_fingerprint(doc) == before
+    assert not app_result.find_results(doc)
+    assert FreeCADGui.getMainWindow().isVisible()
+    probe = FreeCAD.newDocument("AliveProbe")  # FreeCAD still works
+    FreeCAD.closeDocument(probe.Name)
+
+
+def test_cancel_stops_the_worker_within_a_second(sample_doc, monkeypatch):
+    _fake(monkeypatch, "slow")
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    try:
+        assert panel.start()
+        assert wait_for(lambda: panel.form.progress.value() > 0, 30), panel.log_lines
+        assert panel.form.pb_cancel.isEnabled() and not panel.form.pb_mesh.isEnabled()
+        pid = panel.run.pid or panel.run._process_id()
+        started = time.monotonic()
+        panel.form.pb_cancel.click()
+        took = time.monotonic() - started
+        assert wait_for(lambda: panel.outcome is not None, 2)
+        assert took < 1.0, took
+        assert panel.outcome == "cancelled"
+        assert process_gone(pid)
+        assert "unchanged" in panel.form.l_message.text()
+        assert panel.form.pb_mesh.isEnabled()
+        _assert_unchanged_and_alive(sample_doc, before)
+    finally:
+        close_panel(panel)
+
+
+@needs_cli
+def test_cancel_a_real_run(sample_doc, clean_env):
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    try:
+        assert panel.start()
+        assert wait_for(lambda: any(line.startswith(("[refine]", "[mesh]"))
+                                    for line in panel.log_lines), 60), panel.log_lines
+        pid = panel.run.pid or panel.run._process_id()
+        started = time.monotonic()
+        panel.cancel()
+        assert time.monotonic() - started < 1.0
+        assert wait_for(lambda: panel.outcome is not None, 2)
+        assert panel.outcome == "cancelled"
+        assert group_gone(pid)  # the worker and every helper of its process group
+        _assert_unchanged_and_alive(sample_doc, before)
+    finally:
+        close_panel(panel)
+
+
+def test_a_crashing_mesher_leaves_freecad_running(sample_doc, monkeypatch):
+    _fake(monkeypatch, "crash")
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    try:
+        assert run_to_end(panel, 60) == "failed"
+        shown = panel.form.l_message.text()
+        assert "crashed" in shown and "unchanged" in shown
+        assert "about to crash" in shown  # the log's tail is in the message
+        _assert_unchanged_and_alive(sample_doc, before)
+    finally:
+        close_panel(panel)
+
+
+def test_a_hanging_mesher_is_stopped_at_the_time_limit(sample_doc, monkeypatch, tmp_path):
+    _fake(monkeypatch, "hang")
+    pidfile = tmp_path / "pids"
+    monkeypatch.setenv("SHIPMESH_FAKE_PIDFILE", str(pidfile))
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    try:
+        panel.form.sb_time_limit.setValue(2)
+        started = time.monotonic()
+        assert run_to_end(panel, 30) == "failed"
+        assert time.monotonic() - started < 10
+        assert "time limit" in panel.form.l_message.text()
+        for pid in map(int, pidfile.read_text().split()):  # the worker and its helper
+            assert process_gone(pid), pid
+        _assert_unchanged_and_alive(sample_doc, before)
+    finally:
+        close_panel(panel)
+
+
+def test_bad_input_names_the_element(sample_doc, monkeypatch):
+    _fake(monkeypatch, "badinput")
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    try:
+        assert run_to_end(panel, 60) == "failed"
+        shown = panel.form.l_message.text()
+        assert "exit code 2 (bad input)" in shown and "'P7'" in shown
+        _assert_unchanged_and_alive(sample_doc, before)
+    finally:
+        close_panel(panel)
+
+
+def test_nothing_meshable_names_the_object(new_doc, clean_env):
+    group = new_doc.addObject("App::DocumentObjectGroup", "EmptyFrames")
+    new_doc.recompute()
+    before = document_fingerprint(new_doc)
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(group)
+    panel = task_mesh.open_panel(new_doc)
+    try:
+        assert not panel.start()
+        assert panel.outcome == "failed"
+        assert "EmptyFrames" in panel.form.l_message.text()
+        assert panel.run is None  # no worker was started
+        _assert_unchanged_and_alive(new_doc, before)
+    finally:
+        close_panel(panel)
+
+
+def test_close_button_kills_a_running_worker(sample_doc, monkeypatch):
+    """The task dialog's own Close button: the worker dies, the dialog closes, nothing changes."""
+    from PySide import QtGui
+
+    _fake(monkeypatch, "slow")
+    before = document_fingerprint(sample_doc)
+    panel = open_panel_by_command()
+    assert panel.start()
+    assert wait_for(lambda: panel.form.progress.value() > 0, 30)
+    pid = panel.run.pid or panel.run._process_id()
+    boxes = [b for b in FreeCADGui.getMainWindow().findChildren(QtGui.QDialogButtonBox)
+             if b.isVisible() and b.button(QtGui.QDialogButtonBox.Close) is not None]
+    assert boxes, "no Close button in the task view"
+    boxes[0].button(QtGui.QDialogButtonBox.Close).click()
+    assert wait_for(lambda: not FreeCADGui.Control.activeDialog(), 2)
+    assert task_mesh.active_panel() is None
+    assert process_gone(pid)
+    _assert_unchanged_and_alive(sample_doc, before)

@@ -1,0 +1,258 @@
+"""Mesh for class through the GUI: the task panel runs bin/shipmesh as a worker process.
+
+The panel is driven programmatically (start, cancel) and the test waits with
+QApplication.processEvents, as a user's FreeCAD would keep running meanwhile. The headless CLI on
+the same input is the reference for every count.
+"""
+
+import hashlib
+import json
+import os
+import subprocess
+import time
+
+import pytest
+
+import FreeCAD
+import FreeCADGui
+
+from conftest import ROOT
+from conftest import assert_not_blank
+from conftest import process_events
+from conftest import screenshot
+from conftest import wait_for
+from freecad_shipmesh.app import result as app_result
+from freecad_shipmesh.gui import preferences
+from freecad_shipmesh.gui import task_mesh
+
+CLI = ROOT / "bin" / "shipmesh"
+SAMPLE = dict(bays=2, girder_bays=1)  # about 3,000 elements: seconds, not a minute
+RUN_TIMEOUT = 300
+
+needs_cli = pytest.mark.skipif(not CLI.exists(), reason="bin/shipmesh is not there yet")
+
+
+def _shape_fingerprint(shape):
+    """Geometry only: display tessellation, which FreeCAD adds to shapes as it draws them,
+    must not count as a change."""
+    if shape is None or shape.isNull():
+        return ""
+    points = sorted(tuple(round(c, 9) for c in v.Point) for v in shape.Vertexes)
+    box = shape.BoundBox
+    data = (shape.ShapeType, len(shape.Faces), len(shape.Edges), points, round(shape.Area, 6),
+            round(shape.Length, 6), (box.XMin, box.YMin, box.ZMin, box.XMax, box.YMax, box.ZMax),
+            shape.Placement.toMatrix().A)
+    return hashlib.sha1(repr(data).encode()).hexdigest()
+
+
+def document_fingerprint(doc):
+    """Object names, types, ShipMesh properties and a hash of every shape: equal means the
+    document is unchanged."""
+    items = []
+    for obj in sorted(doc.Objects, key=lambda o: o.Name):
+        props = tuple((p, str(getattr(obj, p))) for p in sorted(obj.PropertiesList)
+                      if p.startswith("ShipMesh") or p in ("Label", "Placement"))
+        items.append((obj.Name, obj.TypeId, props, _shape_fingerprint(getattr(obj, "Shape", None))))
+    return items
+
+
+def build_sample_document(doc, **parameters):
+    from freecad_shipmesh.app import shapes
+    from freecad_shipmesh.core import sample
+
+    shapes.build_document(sample.build_sample(**(parameters or SAMPLE)), doc=doc)
+    doc.recompute()
+    FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
+    FreeCADGui.SendMsgToActiveView("ViewFit")
+    return doc
+
+
+def open_panel_by_command():
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.runCommand("ShipMesh_MeshForClass")
+    process_events(0.1)
+    panel = task_mesh.active_panel()
+    assert panel is not None, "ShipMesh_MeshForClass opened no task panel"
+    return panel
+
+
+def close_panel(panel):
+    if panel is not None and FreeCADGui.Control.activeDialog():
+        panel.reject()
+        FreeCADGui.Control.closeDialog()
+    process_events(0.05)
+
+
+def run_to_end(panel, timeout=RUN_TIMEOUT):
+    assert panel.start(), panel.message
+    assert wait_for(lambda: panel.outcome is not None, timeout), "the worker did not finish"
+    return panel.outcome
+
+
+def headless_report(doc, workdir):
+    """report.json of bin/shipmesh on the same input the panel writes."""
+    source = os.path.join(workdir, "input.json")
+    task_mesh.export_input([doc], source, [])
+    out = os.path.join(workdir, "headless")
+    subprocess.run([task_mesh.python_executable(), str(CLI), "mesh", source, "-o", out],
+                   check=True, capture_output=True, timeout=RUN_TIMEOUT)
+    with open(os.path.join(out, "report.json")) as handle:
+        return json.load(handle)
+
+
+def red_faces(obj):
+    return obj.ViewObject.Proxy.count_faces(preferences.color("ColorNonConforming"))
+
+
+@pytest.fixture(scope="module")
+def meshed(workbench, tmp_path_factory):
+    """The sample meshed once through the command and the panel; shared by the tests below."""
+    os.environ.pop(task_mesh.WORKER_ENV, None)
+    if not CLI.exists():
+        pytest.skip("bin/shipmesh is not there yet")
+    doc = build_sample_document(FreeCAD.newDocument("ShipMeshSample"))
+    before = document_fingerprint(doc)
+    panel = open_panel_by_command()
+    assert panel.whole_document
+    progress_seen = []
+    panel.form.progress.valueChanged.connect(progress_seen.append)
+    started = time.monotonic()
+    outcome = run_to_end(panel)
+    elapsed = time.monotonic() - started
+    assert outcome == "ok", panel.message
+    workdir = tmp_path_factory.mktemp("headless")
+    meshed_state = {"doc": doc, "panel": panel, "result": panel.result, "before": before,
+                    "progress": progress_seen, "elapsed": elapsed,
+                    "report": headless_report(doc, str(workdir)), "workdir": workdir}
+    yield meshed_state
+    close_panel(panel)
+    if task_mesh._alive(meshed_state["doc"]):
+        FreeCAD.closeDocument(meshed_state["doc"].Name)
+
+
+@needs_cli
+def test_result_counts_equal_the_headless_run(meshed):
+    obj, report = meshed["result"], meshed["report"]
+    assert app_result.is_result(obj)
+    assert meshed["doc"].getObject(obj.Name) is obj
+    for prop, key in (("Elements", "elements"), ("Quads", "quads"), ("Triangles", "triangles"),
+                      ("Nodes", "nodes"), ("Beams", "beams"),
+                      ("NonConforming", "non_conforming"), ("Degenerate", "degenerate")):
+        assert getattr(obj, prop) == report[key], prop
+    assert obj.Lambda == pytest.approx(report["lambda"])
+    assert obj.EtaBar == pytest.approx(report["eta_bar"])
+    shell = app_result.mesh(obj)
+    assert shell.n_shells == report["elements"]
+    assert not obj.OutOfDate
+    assert {o.Name for o in obj.Sources} == {o.Name for o in task_mesh._document_sources(
+        meshed["doc"])}
+
+
+@needs_cli
+def test_progress_followed_the_real_stages(meshed):
+    panel = meshed["panel"]
+    stages = [line for line in panel.log_lines if line.startswith("[")]
+    for stage in ("load", "refine", "mesh", "quality", "report", "done"):
+        assert any(line.startswith("[{}]".format(stage)) for line in stages), stage
+    values = meshed["progress"]
+    assert len(set(values)) >= 4 and values == sorted(values) and values[-1] == 100
+    assert panel.form.te_log.toPlainText().count("\n") >= 5
+
+
+@needs_cli
+def test_red_faces_are_the_non_conforming_elements(meshed):
+    obj = meshed["result"]
+    assert obj.ViewObject.ColorMode == "Conformity"
+    assert red_faces(obj) == meshed["report"]["non_conforming"]
+    vp = obj.ViewObject.Proxy
+    assert vp.faces.coordIndex.getNum() == 5 * obj.Quads + 4 * obj.Triangles
+    assert vp.beams.coordIndex.getNum() == 3 * obj.Beams
+    FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
+    assert_not_blank(screenshot("mesh_for_class_conformity"))
+    obj.ViewObject.ColorMode = "Eta"
+    assert_not_blank(screenshot("mesh_for_class_eta"))
+    obj.ViewObject.ColorMode = "Plate"
+    assert_not_blank(screenshot("mesh_for_class_plate"))
+    obj.ViewObject.ColorMode = "Conformity"
+    assert red_faces(obj) == meshed["report"]["non_conforming"]
+
+
+@needs_cli
+def test_one_undo_removes_the_result(meshed):
+    doc, obj = meshed["doc"], meshed["result"]
+    name = obj.Name
+    assert doc.UndoCount >= 1
+    doc.undo()
+    process_events(0.1)
+    assert doc.getObject(name) is None
+    assert document_fingerprint(doc) == meshed["before"]
+    doc.redo()
+    process_events(0.1)
+    redone = doc.getObject(name)
+    assert redone is not None and app_result.is_result(redone)
+    meshed["result"] = meshed["panel"].result = redone
+
+
+@needs_cli
+def test_defect_list_zooms_and_selects(meshed):
+    panel, obj = meshed["panel"], meshed["result"]
+    listed = app_result.defects(obj)
+    assert panel.form.tw_defects.rowCount() == len(listed) == len(meshed["report"]["defects"])
+    if not listed:
+        pytest.skip("the sample meshed without a defect")
+    ranks = [d.get("rank") for d in listed]
+    assert ranks == sorted(ranks)
+    camera = FreeCADGui.ActiveDocument.ActiveView.getCameraNode()
+    before = tuple(camera.position.getValue().getValue())
+    panel.show_defect(0)
+    process_events(0.1)
+    after = tuple(camera.position.getValue().getValue())
+    assert before != after
+    selected = {o.Name for o in FreeCADGui.Selection.getSelection()}
+    wanted = {o.Name for o, _ in app_result.source_objects_for_plates(obj, listed[0]["plates"])}
+    assert wanted and selected == wanted
+    assert obj.ViewObject.Proxy.focus_lines.coordIndex.getNum() > 0
+    assert_not_blank(screenshot("mesh_for_class_defect_1", fit=False))
+    if len(listed) > 1:
+        FreeCADGui.runCommand("ShipMesh_NextDefect")
+        process_events(0.1)
+        assert panel.form.tw_defects.currentRow() == 1
+
+
+@needs_cli
+def test_colours_survive_save_and_reopen(meshed, tmp_path):
+    doc, obj = meshed["doc"], meshed["result"]
+    obj.ViewObject.ColorMode = "Plate"
+    colours = obj.ViewObject.Proxy.face_rgb.copy()
+    name = obj.Name
+    path = str(tmp_path / "meshed_sample.FCStd")
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    process_events(0.1)
+    doc = meshed["doc"] = FreeCAD.openDocument(path)
+    obj = meshed["result"] = doc.getObject(name)
+    assert app_result.is_result(obj)
+    vp = obj.ViewObject.Proxy
+    assert wait_for(lambda: len(vp.face_rgb) == len(colours), 10)
+    assert obj.ViewObject.ColorMode == "Plate"
+    assert (vp.face_rgb == colours).all()
+    obj.ViewObject.ColorMode = "Conformity"
+    assert red_faces(obj) == meshed["report"]["non_conforming"]
+    assert obj.Elements == meshed["report"]["elements"]
+    assert os.path.isfile(obj.ReportHtml) and os.path.isfile(obj.Mesh)
+    assert not obj.OutOfDate
+    FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
+    assert_not_blank(screenshot("mesh_for_class_reopened"))
+
+
+@needs_cli
+def test_source_change_marks_the_result_out_of_date(meshed):
+    doc, obj = meshed["doc"], meshed["result"]
+    source = obj.Sources[0]
+    placement = source.Placement
+    moved = FreeCAD.Placement(placement)
+    moved.Base = placement.Base + FreeCAD.Vector(0, 0, 5)
+    source.Placement = moved
+    doc.recompute()
+    assert obj.OutOfDate
+    assert obj.ViewObject.Proxy.getIcon().endswith("ShipMesh_ResultOutOfDate.svg")
