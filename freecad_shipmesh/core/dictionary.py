@@ -41,30 +41,46 @@ class Segment:
         return radius * sweep
 
 
+def _vec(v):
+    return tuple(float(c) for c in v)
+
+
+def _sub(p, q):
+    return (p[0] - q[0], p[1] - q[1], p[2] - q[2])
+
+
+def _dot(p, q):
+    return p[0] * q[0] + p[1] * q[1] + p[2] * q[2]
+
+
+def _cross(p, q):
+    return (p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0])
+
+
 def arc_geometry(start, through, end):
-    """Centre, radius and swept angle (radians) of the arc start -> through -> end."""
-    a, b, c = (np.asarray(v, dtype=float) for v in (start, through, end))
-    ab, ac = b - a, c - a
-    normal = np.cross(ab, ac)
-    nn = float(np.dot(normal, normal))
+    """Centre, radius and swept angle (radians) of the arc start -> through -> end.
+
+    Plain float arithmetic on the three points (numpy's overhead on 3-vectors dominated the
+    validation of models with thousands of openings)."""
+    a, b, c = _vec(start), _vec(through), _vec(end)
+    ab, ac = _sub(b, a), _sub(c, a)
+    normal = _cross(ab, ac)
+    nn = _dot(normal, normal)
     if nn == 0.0:
         raise ValueError("arc through collinear points")
-    centre = a + (np.dot(ac, ac) * np.cross(normal, ab) + np.dot(ab, ab) * np.cross(ac, normal)) / (
-        2.0 * nn
-    )
-    radius = float(np.linalg.norm(a - centre))
-    unit = normal / math.sqrt(nn)
-
-    def angle(v):
-        u = a - centre
-        w = np.cross(unit, u)
-        d = v - centre
-        return math.atan2(np.dot(d, w), np.dot(d, u)) % (2 * math.pi)
-
-    sweep = angle(c)
+    k1, k2 = _dot(ac, ac), _dot(ab, ab)
+    t1, t2 = _cross(normal, ab), _cross(ac, normal)
+    centre = tuple(a[i] + (k1 * t1[i] + k2 * t2[i]) / (2.0 * nn) for i in range(3))
+    u = _sub(a, centre)
+    radius = math.sqrt(_dot(u, u))
+    norm = math.sqrt(nn)
+    unit = (normal[0] / norm, normal[1] / norm, normal[2] / norm)
+    w = _cross(unit, u)
+    d = _sub(c, centre)
+    sweep = math.atan2(_dot(d, w), _dot(d, u)) % (2 * math.pi)
     if sweep == 0.0:
         sweep = 2 * math.pi
-    return centre, radius, sweep
+    return np.array(centre), radius, sweep
 
 
 @dataclasses.dataclass
@@ -84,7 +100,8 @@ class ParametricOpening:
         return self.a * self.b + 2.0 * self.r * (self.a + self.b) + math.pi * self.r**2
 
     def local_outline(self):
-        """Exact outline in the plate frame (2D): list of (kind, [(x, y), ...]), counter-clockwise."""
+        """Exact outline in the plate frame (2D): list of (kind, [(x, y), ...]),
+        counter-clockwise."""
         a2, b2, r = self.a / 2.0, self.b / 2.0, self.r
         cos, sin = math.cos(math.radians(self.phi)), math.sin(math.radians(self.phi))
 
@@ -106,7 +123,8 @@ class ParametricOpening:
         start_angles = [-0.5 * math.pi, 0.0, 0.5 * math.pi, math.pi]
         for i, ((cx, cy), t0) in enumerate(zip(centres, start_angles)):
             arc = [
-                (cx + r * math.cos(t0 + k * 0.25 * math.pi), cy + r * math.sin(t0 + k * 0.25 * math.pi))
+                (cx + r * math.cos(t0 + k * 0.25 * math.pi),
+                 cy + r * math.sin(t0 + k * 0.25 * math.pi))
                 for k in (0, 1, 2)
             ]
             segments.append(("arc", [place(*p) for p in arc]))
@@ -168,7 +186,7 @@ class Plate:
     kind: str = "plate"
     thickness: float = None
     openings: list = dataclasses.field(default_factory=list)
-    strip_of: str = None  # id of the web this strip belongs to, where the input said so
+    strip_of: str = None  # a web strip already: the id of its web, "" where unknown
 
 
 @dataclasses.dataclass
@@ -187,7 +205,8 @@ class MeshHints:
 
     min_size: float = None
     max_size: float = None
-    web_heights: list = dataclasses.field(default_factory=list)
+    web_heights: list = dataclasses.field(default_factory=list)  # whole webs' heights
+    strip_widths: list = dataclasses.field(default_factory=list)  # widths of web strips
 
 
 @dataclasses.dataclass

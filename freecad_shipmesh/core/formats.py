@@ -41,22 +41,83 @@ KIND_FROM_REFERENCE = {None: "plate", "Web": "web", "Flange": "flange"}
 KIND_TO_REFERENCE = {v: k for k, v in KIND_FROM_REFERENCE.items()}
 
 
-def _pairs_no_duplicates(pairs):
-    seen = {}
+class _JSONObject(dict):
+    """A parsed JSON object that remembers the keys it had more than once."""
+
+    duplicates = ()
+
+
+def _pairs_keep_duplicates(pairs):
+    obj = _JSONObject()
+    duplicates = []
     for key, value in pairs:
-        if key in seen:
-            raise DictionaryError("duplicate id {!r}".format(key))
-        seen[key] = value
-    return seen
+        if key in obj and key not in duplicates:
+            duplicates.append(key)
+        obj[key] = value
+    if duplicates:
+        obj.duplicates = tuple(duplicates)
+    return obj
+
+
+# Element named by an id key of these id -> value mappings (reference and native formats).
+ID_MAPPING_LABELS = {
+    "Points": "point",
+    "Edges": "edge",
+    "Stiffeners": "stiffener",
+    "Surfaces": "plate",
+    "WebSurfaces": "web",
+    "SurfacesWithHoles": "plate",
+    "PointsForResponse": "response point",
+    "points": "point",
+    "response_points": "response point",
+}
+
+
+def _duplicate_problems(data, source):
+    """Every key given twice in one JSON object, each named by the element it belongs to
+    ("point 3: duplicate id in Points", "plate 5 opening 1: duplicate key 'x'")."""
+    problems = []
+
+    def walk(value, where, id_label=None, section=None):
+        if isinstance(value, dict):
+            for key in getattr(value, "duplicates", ()):
+                if id_label:
+                    problems.append("{} {}: duplicate id in {}".format(id_label, key, section))
+                else:
+                    problems.append("{}: duplicate key {!r}".format(where or "top level", key))
+            for key, child in value.items():
+                if where is None:
+                    walk(child, key, ID_MAPPING_LABELS.get(key), key)
+                elif id_label:
+                    walk(child, "{} {}".format(id_label, key))
+                elif key in ("holes", "openings", "segments"):
+                    walk(child, where, section=key)
+                else:
+                    walk(child, "{} {}".format(where, key))
+        elif isinstance(value, list):
+            for k, child in enumerate(value):
+                if section in ("holes", "openings"):
+                    walk(child, "{} opening {}".format(where, k + 1))
+                elif where in ("plates", "rods") and isinstance(child, dict) and "id" in child:
+                    walk(child, "{} {}".format(where[:-1], child["id"]))
+                else:
+                    walk(child, "{}[{}]".format(where, k))
+
+    walk(data, None)
+    if problems and source:
+        problems = ["{}: {}".format(source, p) for p in problems]
+    return problems
 
 
 def _parse_json(text, source):
     try:
-        return json.loads(text, object_pairs_hook=_pairs_no_duplicates)
+        data = json.loads(text, object_pairs_hook=_pairs_keep_duplicates)
     except json.JSONDecodeError as exc:
         raise DictionaryError("{}: not valid JSON: {}".format(source, exc)) from None
-    except DictionaryError as exc:
-        raise DictionaryError("{}: {}".format(source, exc)) from None
+    problems = _duplicate_problems(data, source)
+    if problems:
+        raise DictionaryError(problems)
+    return data
 
 
 def _number(value, where):
@@ -106,11 +167,12 @@ def read_reference(data, name=""):
     webs = set(_mapping(data, "WebSurfaces", "WebSurfaces"))
     for sid, corners in _mapping(data, "Surfaces", "Surfaces").items():
         kind = "web" if sid in webs else "plate"
-        d.plates[sid] = Plate(sid, _id_list(corners, "plate {}".format(sid)), kind=kind)
+        d.plates[sid] = Plate(sid, _id_list(corners, "plate {}".format(sid)), kind=kind,
+                              strip_of="" if sid in webs else None)
     for sid, corners in _mapping(data, "WebSurfaces", "WebSurfaces").items():
         ids = _id_list(corners, "web {}".format(sid))
         if sid not in d.plates:
-            d.plates[sid] = Plate(sid, ids, kind="web")
+            d.plates[sid] = Plate(sid, ids, kind="web", strip_of="")
         elif d.plates[sid].corners != ids:
             raise DictionaryError("web {}: duplicate id with other corners than plate {}".format(
                 sid, sid))
@@ -146,7 +208,8 @@ def read_reference(data, name=""):
         kind = KIND_FROM_REFERENCE[kind_name]
         if sid in webs:
             kind = "web"
-        d.plates[sid] = Plate(sid, corners, kind=kind, thickness=thickness, openings=openings)
+        d.plates[sid] = Plate(sid, corners, kind=kind, thickness=thickness, openings=openings,
+                              strip_of="" if sid in webs else None)
     taken = set(d.plates)
     for key, kind in (("Edges", "edge"), ("Stiffeners", "stiffener")):
         for rid, ends in _mapping(data, key, key).items():
@@ -165,7 +228,7 @@ def read_reference(data, name=""):
     distances = data.get("DistancesForMeshSize", [])
     if not isinstance(distances, list):
         raise DictionaryError("DistancesForMeshSize: expected a list of lengths")
-    hints.web_heights = [_number(v, "DistancesForMeshSize") for v in distances]
+    hints.strip_widths = [_number(v, "DistancesForMeshSize") for v in distances]
     d.hints = hints
     return d
 
@@ -207,15 +270,17 @@ def write_reference(d):
         out["PointsForResponse"][pid] = [float(v) for v in xyz]
     out["MeshMinSize"] = d.hints.min_size
     out["MeshMaxSize"] = d.hints.max_size
-    out["DistancesForMeshSize"] = list(d.hints.web_heights)
+    out["DistancesForMeshSize"] = list(d.hints.strip_widths)
     return out
 
 
 def _int_or_str(value):
-    try:
-        return int(value)
-    except ValueError:
-        return value
+    """An id as the reference files write it: an integer where the id is one written in its
+    canonical form ("7"), else the string itself ("007", "7a" and " 7" would not come back)."""
+    text = str(value)
+    if text.isdigit() and str(int(text)) == text:
+        return int(text)
+    return text
 
 
 def _segment_to_json(seg):
@@ -271,7 +336,8 @@ def write_native(d):
         "response_points": {pid: [float(v) for v in xyz]
                             for pid, xyz in d.response_points.items()},
         "mesh_hints": {"min_size": d.hints.min_size, "max_size": d.hints.max_size,
-                       "web_heights": list(d.hints.web_heights)},
+                       "web_heights": list(d.hints.web_heights),
+                       "strip_widths": list(d.hints.strip_widths)},
     }
 
 
@@ -319,6 +385,9 @@ def read_native(data):
             _check_type(o, dict, ow)
             if o.get("type") == "parametric":
                 _unknown(o.keys(), HOLE_KEYS | {"type"}, ow)
+                missing = {"x", "y"} - set(o)
+                if missing:
+                    raise DictionaryError("{}: missing {}".format(ow, ", ".join(sorted(missing))))
                 openings.append(ParametricOpening(**{key: _number(v, ow + " " + key)
                                                      for key, v in o.items() if key != "type"}))
             elif o.get("type") == "outline":
@@ -357,7 +426,7 @@ def read_native(data):
                                 "response_points").items():
         d.response_points[pid] = _xyz(xyz, "response point {}".format(pid))
     hints = _check_type(data.get("mesh_hints", {}), dict, "mesh_hints")
-    _unknown(hints.keys(), {"min_size", "max_size", "web_heights"}, "mesh_hints")
+    _unknown(hints.keys(), {"min_size", "max_size", "web_heights", "strip_widths"}, "mesh_hints")
     d.hints = MeshHints(
         min_size=None if hints.get("min_size") is None else _number(hints["min_size"],
                                                                     "min_size"),
@@ -365,6 +434,8 @@ def read_native(data):
                                                                     "max_size"),
         web_heights=[_number(v, "web_heights")
                      for v in _check_type(hints.get("web_heights", []), list, "web_heights")],
+        strip_widths=[_number(v, "strip_widths")
+                      for v in _check_type(hints.get("strip_widths", []), list, "strip_widths")],
     )
     return d
 

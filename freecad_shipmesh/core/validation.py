@@ -4,12 +4,15 @@ Errors make the dictionary unusable (a dangling point id, a plate of zero area, 
 crosses its plate's outline); warnings are facts the user should know (a warped 4-corner plate).
 """
 
+import functools
 import math
 
 import numpy as np
 
 from .dictionary import DictionaryError
 from .dictionary import PLATE_KINDS
+from .dictionary import OutlineOpening
+from .dictionary import ParametricOpening
 from .dictionary import ROD_KINDS
 from .dictionary import WARP_TOLERANCE
 from .dictionary import arc_geometry
@@ -18,8 +21,11 @@ from .dictionary import opening_area
 from .dictionary import polygon_area
 from .dictionary import warp_of
 
-OPENING_SAMPLES_PER_SEGMENT = 16
+OPENING_SAMPLES_PER_SEGMENT = 16  # at least, per segment; arcs get more (see ARC_SAGITTA)
+MAX_SAMPLES_PER_ARC = 4096
+ARC_SAGITTA = 1e-5  # largest gap between an arc and its sampled chords, relative to plate size
 RELATIVE_EPS = 1e-9
+SECTION_NUMBERS = ("area", "iy", "iz", "j")
 
 
 def check(dictionary):
@@ -45,6 +51,11 @@ def validate(dictionary):
         value = getattr(hints, name)
         if value is not None and not (math.isfinite(value) and value > 0):
             errors.append("mesh hint {}: {} is not a positive size".format(name, value))
+    for list_name in ("web_heights", "strip_widths"):
+        for k, value in enumerate(getattr(hints, list_name, ())):
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
+                errors.append("mesh hint {}[{}]: {!r} is not a positive length".format(
+                    list_name, k, value))
     if hints.min_size and hints.max_size and hints.min_size > hints.max_size:
         errors.append(
             "mesh hints: min_size {} exceeds max_size {}".format(hints.min_size, hints.max_size)
@@ -52,6 +63,10 @@ def validate(dictionary):
     if not (math.isfinite(dictionary.tolerance) and dictionary.tolerance >= 0):
         errors.append("tolerance {} is not a non-negative length".format(dictionary.tolerance))
     return errors, warnings
+
+
+def _is_number(value):
+    return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
 
 
 def _finite(xyz):
@@ -93,12 +108,12 @@ def _check_plate(dictionary, plate, bad_points, errors, warnings):
         errors.append("{}: zero area (coincident corners)".format(name))
         return
     n = len(corners)
-    collinear = []
-    for i in range(n):
-        prev, here, nxt = corners[i - 1], corners[i], corners[(i + 1) % n]
-        cross = np.linalg.norm(np.cross(here - prev, nxt - here))
-        if cross <= 1e-9 * np.linalg.norm(here - prev) * np.linalg.norm(nxt - here):
-            collinear.append(plate.corners[i])
+    order = np.arange(n)
+    before = corners - corners[order - 1]  # here - previous corner
+    after = corners[(order + 1) % n] - corners  # next corner - here
+    cross = np.linalg.norm(np.cross(before, after), axis=1)
+    lengths = np.linalg.norm(before, axis=1) * np.linalg.norm(after, axis=1)
+    collinear = [plate.corners[i] for i in np.flatnonzero(cross <= 1e-9 * lengths)]
     if len(collinear) == n or _all_collinear(corners):
         errors.append("{}: zero area (all corners on one line)".format(name))
         return
@@ -122,12 +137,52 @@ def _check_plate(dictionary, plate, bad_points, errors, warnings):
                           "warped)".format(name, n))
             return
     frame = frame_of(corners)
+    origin, ex, ey = frame
+    poly = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
+    crossing = _self_crossing(poly, RELATIVE_EPS * size)
+    if crossing is not None:
+        i, j = crossing
+        errors.append("{}: its outline crosses itself (edge {}-{} meets edge {}-{})".format(
+            name, plate.corners[i], plate.corners[(i + 1) % n], plate.corners[j],
+            plate.corners[(j + 1) % n]))
+        return
     area = polygon_area(corners, frame)
     if area <= RELATIVE_EPS * size * size:
         errors.append("{}: zero area".format(name))
         return
-    for k, opening in enumerate(plate.openings):
-        _check_opening(plate, k, opening, corners, frame, errors)
+    if plate.openings:
+        _check_overlaps(plate, _check_openings(dictionary, plate, corners, frame, warp, errors),
+                        errors)
+
+
+def _self_crossing(poly, eps):
+    """(i, j) of two non-adjacent edges of a closed 2D polygon that cross or touch, or None."""
+    n = len(poly)
+    if n < 4:
+        return None
+
+    def orient(a, b, c):
+        value = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        scale = max(float(np.linalg.norm(b - a)), 1e-300)
+        return 0 if abs(value) <= eps * scale else (1 if value > 0 else -1)
+
+    def on_segment(a, b, p):
+        return (min(a[0], b[0]) - eps <= p[0] <= max(a[0], b[0]) + eps
+                and min(a[1], b[1]) - eps <= p[1] <= max(a[1], b[1]) + eps)
+
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue  # adjacent through the closing corner
+            c, d = poly[j], poly[(j + 1) % n]
+            o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+            if o1 * o2 < 0 and o3 * o4 < 0:
+                return i, j
+            if ((o1 == 0 and on_segment(a, b, c)) or (o2 == 0 and on_segment(a, b, d))
+                    or (o3 == 0 and on_segment(c, d, a)) or (o4 == 0 and on_segment(c, d, b))):
+                return i, j
+    return None
 
 
 def _all_collinear(corners):
@@ -137,25 +192,45 @@ def _all_collinear(corners):
 
 
 def _sample(segment, count):
-    """Points along a line or arc segment (global coordinates)."""
+    """Points along a line or arc segment (global coordinates), its end point excluded."""
     p = np.asarray(segment.points, dtype=float)
     t = np.linspace(0.0, 1.0, count, endpoint=False)
     if segment.kind == "line":
         return p[0] + t[:, None] * (p[1] - p[0])
     centre, radius, sweep = arc_geometry(p[0], p[1], p[2])
     u = (p[0] - centre) / radius
-    normal = np.cross(p[1] - p[0], p[2] - p[1])
-    normal /= np.linalg.norm(normal)
-    w = np.cross(normal, u)
+    e1, e2 = p[1] - p[0], p[2] - p[1]
+    normal = np.array([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                       e1[0] * e2[1] - e1[1] * e2[0]])
+    normal /= math.sqrt(float(normal @ normal))
+    w = np.array([normal[1] * u[2] - normal[2] * u[1], normal[2] * u[0] - normal[0] * u[2],
+                  normal[0] * u[1] - normal[1] * u[0]])
     ang = t * sweep
     return centre + radius * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * w)
+
+
+def _samples(segment, sagitta):
+    """Samples of a segment dense enough that no part of an arc is farther than about
+    `sagitta` from the chords between them; returns (points, the sagitta reached)."""
+    if segment.kind != "arc":
+        return _sample(segment, OPENING_SAMPLES_PER_SEGMENT), 0.0
+    p = np.asarray(segment.points, dtype=float)
+    _, radius, sweep = arc_geometry(p[0], p[1], p[2])
+    count = OPENING_SAMPLES_PER_SEGMENT
+    if sagitta > 0 and radius > sagitta:
+        step = 2.0 * math.acos(1.0 - sagitta / radius)
+        count = max(count, int(math.ceil(sweep / step)))
+    count = min(count, MAX_SAMPLES_PER_ARC)
+    reached = radius * (1.0 - math.cos(0.5 * sweep / count))
+    return _sample(segment, count), reached
 
 
 def _inside(poly_uv, pts_uv):
     """Even-odd point-in-polygon, vectorised over points; returns bool per point."""
     x, y = pts_uv[:, 0][:, None], pts_uv[:, 1][:, None]
+    nxt = np.append(np.arange(1, len(poly_uv)), 0)
     x0, y0 = poly_uv[:, 0][None, :], poly_uv[:, 1][None, :]
-    x1, y1 = np.roll(poly_uv[:, 0], -1)[None, :], np.roll(poly_uv[:, 1], -1)[None, :]
+    x1, y1 = poly_uv[nxt, 0][None, :], poly_uv[nxt, 1][None, :]
     crosses = ((y0 > y) != (y1 > y)) & (
         x < (x1 - x0) * (y - y0) / np.where(y1 == y0, 1e-300, y1 - y0) + x0
     )
@@ -164,7 +239,7 @@ def _inside(poly_uv, pts_uv):
 
 def _distance_to_outline(poly_uv, pts_uv):
     a = poly_uv[None, :, :]
-    b = np.roll(poly_uv, -1, axis=0)[None, :, :]
+    b = np.append(poly_uv[1:], poly_uv[:1], axis=0)[None, :, :]
     p = pts_uv[:, None, :]
     ab = b - a
     t = np.clip(np.sum((p - a) * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-300), 0, 1)
@@ -172,32 +247,151 @@ def _distance_to_outline(poly_uv, pts_uv):
     return np.min(np.linalg.norm(p - closest, axis=2), axis=1)
 
 
-def _check_opening(plate, k, opening, corners, frame, errors):
+def _parametric_uv(opening, sagitta):
+    """Samples of a ParametricOpening's outline in its plate frame, counter-clockwise, computed
+    directly in 2D (the same outline as its local_outline()); returns (uv, sagitta reached)."""
+    count = OPENING_SAMPLES_PER_SEGMENT
+    r = opening.r
+    if r > 0.0 and sagitta > 0 and r > sagitta:
+        step = 2.0 * math.acos(1.0 - sagitta / r)
+        count = max(count, int(math.ceil(0.5 * math.pi / step)))
+    count = min(count, MAX_SAMPLES_PER_ARC)
+    shape, reached = _parametric_shape(opening.a, opening.b, r, opening.phi, count)
+    return shape + (opening.x, opening.y), reached
+
+
+@functools.lru_cache(maxsize=256)
+def _parametric_shape(a, b, r, phi, count):
+    """The outline samples of a centred ParametricOpening (cached: models repeat their holes);
+    count samples per quarter circle."""
+    a2, b2 = 0.5 * a, 0.5 * b
+    line_t = np.linspace(0.0, 1.0, OPENING_SAMPLES_PER_SEGMENT, endpoint=False)[:, None]
+    pieces, reached = [], 0.0
+    if r == 0.0:
+        corners = np.array([(-a2, -b2), (a2, -b2), (a2, b2), (-a2, b2)])
+        for i in range(4):
+            pieces.append(corners[i] + line_t * (corners[(i + 1) % 4] - corners[i]))
+    else:
+        reached = r * (1.0 - math.cos(0.25 * math.pi / count))
+        angles = np.linspace(0.0, 0.5 * math.pi, count, endpoint=False)
+        centres = [(a2, -b2), (a2, b2), (-a2, b2), (-a2, -b2)]
+        starts = [-0.5 * math.pi, 0.0, 0.5 * math.pi, math.pi]
+        for i, ((cx, cy), t0) in enumerate(zip(centres, starts)):
+            t = t0 + angles
+            pieces.append(np.column_stack((cx + r * np.cos(t), cy + r * np.sin(t))))
+            end = np.array([cx + r * math.cos(t0 + 0.5 * math.pi),
+                            cy + r * math.sin(t0 + 0.5 * math.pi)])
+            (nx, ny), nt = centres[(i + 1) % 4], starts[(i + 1) % 4]
+            nxt = np.array([nx + r * math.cos(nt), ny + r * math.sin(nt)])
+            if np.any(nxt != end):
+                pieces.append(end + line_t * (nxt - end))
+    local = np.vstack(pieces)
+    cos, sin = math.cos(math.radians(phi)), math.sin(math.radians(phi))
+    shape = np.column_stack((cos * local[:, 0] - sin * local[:, 1],
+                             sin * local[:, 0] + cos * local[:, 1]))
+    shape.setflags(write=False)
+    return shape, reached
+
+
+def _check_opening(dictionary, plate, k, opening, corners, frame, warp, errors):
+    """Check one opening's own data and sample its outline; return (uv samples in the plate
+    frame (M, 2), the largest gap between them and the exact outline), or None."""
     name = "plate {} opening {}".format(plate.id, k + 1)
+    origin, ex, ey = frame
+    poly = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
+    size = float(np.max(np.ptp(poly, axis=0)))
+    if isinstance(opening, ParametricOpening):
+        values = {f: getattr(opening, f) for f in ("x", "y", "phi", "a", "b", "r")}
+        bad = [f for f, v in values.items() if not (_is_number(v) and math.isfinite(v))]
+        if bad:
+            errors.append("{}: {} is not a finite number".format(name, ", ".join(bad)))
+            return None
+        negative = ["{} = {}".format(f, values[f]) for f in ("a", "b", "r") if values[f] < 0]
+        if negative:
+            errors.append("{}: negative size {}".format(name, ", ".join(negative)))
+            return None
+        uv, sagitta = _parametric_uv(opening, ARC_SAGITTA * size)
+        return uv, sagitta
     try:
         segments = opening.segments(frame)
-    except (ValueError, ZeroDivisionError) as exc:
+        if not segments:
+            errors.append("{}: empty outline".format(name))
+            return None
+        sampled = [_samples(s, ARC_SAGITTA * size) for s in segments]
+    except (ValueError, ZeroDivisionError, TypeError) as exc:
         errors.append("{}: outline cannot be built: {}".format(name, exc))
-        return
-    if not segments:
-        errors.append("{}: empty outline".format(name))
-        return
-    origin, ex, ey = frame
-    pts = np.vstack([_sample(s, OPENING_SAMPLES_PER_SEGMENT) for s in segments])
+        return None
+    pts = np.vstack([p for p, _ in sampled])
+    sagitta = max(g for _, g in sampled)
     if not np.all(np.isfinite(pts)):
         errors.append("{}: outline has NaN or infinite coordinates".format(name))
-        return
+        return None
+    if isinstance(opening, OutlineOpening):
+        gap_tolerance = max(RELATIVE_EPS * size, 1e-9)
+        for j, seg in enumerate(segments):
+            end = np.asarray(seg.points[-1], dtype=float)
+            start = np.asarray(segments[(j + 1) % len(segments)].points[0], dtype=float)
+            gap = float(np.linalg.norm(end - start))
+            if gap > gap_tolerance:
+                errors.append("{}: outline is not closed ({:.3g} mm gap after segment {})".format(
+                    name, gap, j + 1))
+                return None
+        if warp <= WARP_TOLERANCE:
+            off = float(np.max(np.abs((pts - origin) @ np.cross(ex, ey))))
+            if off > dictionary.tolerance:
+                errors.append("{}: outline is {:.3g} mm off its plate's plane".format(name, off))
+                return None
     uv = np.column_stack(((pts - origin) @ ex, (pts - origin) @ ey))
+    return uv, sagitta
+
+
+def _check_openings(dictionary, plate, corners, frame, warp, errors):
+    """Check every opening of a plate; return their sampled outlines in the plate frame (None
+    for an opening found wrong). The outline tests run on all openings of the plate at once."""
+    origin, ex, ey = frame
     poly = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
-    inside = _inside(poly, uv)
     size = float(np.max(np.ptp(poly, axis=0)))
-    touching = _distance_to_outline(poly, uv) <= 1e-9 * size
-    if not inside.any():
-        errors.append("{}: lies outside its plate's outline".format(name))
-    elif not np.all(inside & ~touching):
-        errors.append("{}: crosses or touches its plate's outline".format(name))
-    if not opening_area(opening, frame) > 0:
-        errors.append("{}: zero area".format(name))
+    sampled = [_check_opening(dictionary, plate, k, opening, corners, frame, warp, errors)
+               for k, opening in enumerate(plate.openings)]
+    good = [k for k, entry in enumerate(sampled) if entry is not None]
+    outlines = [None] * len(sampled)
+    if not good:
+        return outlines
+    all_uv = np.vstack([sampled[k][0] for k in good])
+    inside = _inside(poly, all_uv)
+    distance = _distance_to_outline(poly, all_uv)
+    first = 0
+    for k in good:
+        uv, sagitta = sampled[k]
+        part = slice(first, first + len(uv))
+        first += len(uv)
+        name = "plate {} opening {}".format(plate.id, k + 1)
+        touching = distance[part] <= max(RELATIVE_EPS * size, sagitta)
+        corners_in = _inside(uv, poly)  # a plate corner inside the opening: outlines cross
+        if not inside[part].any() and not corners_in.any():
+            errors.append("{}: lies outside its plate's outline".format(name))
+        elif not np.all(inside[part] & ~touching) or corners_in.any():
+            errors.append("{}: crosses or touches its plate's outline".format(name))
+        elif not opening_area(plate.openings[k], frame) > 0:
+            errors.append("{}: zero area".format(name))
+        else:
+            outlines[k] = uv
+    return outlines
+
+
+def _check_overlaps(plate, outlines, errors):
+    """Openings of one plate that overlap (or one inside another)."""
+    boxes = [None if uv is None else (uv.min(axis=0), uv.max(axis=0)) for uv in outlines]
+    for i in range(len(outlines)):
+        for j in range(i + 1, len(outlines)):
+            if boxes[i] is None or boxes[j] is None:
+                continue
+            (lo_i, hi_i), (lo_j, hi_j) = boxes[i], boxes[j]
+            if np.any(lo_i > hi_j) or np.any(lo_j > hi_i):
+                continue
+            if _inside(outlines[j], outlines[i]).any() or _inside(outlines[i], outlines[j]).any():
+                errors.append("plate {}: openings {} and {} overlap".format(plate.id, i + 1,
+                                                                            j + 1))
 
 
 def _check_rod(dictionary, rod, bad_points, errors):
@@ -218,5 +412,10 @@ def _check_rod(dictionary, rod, bad_points, errors):
         errors.append("{}: zero length (both ends at {})".format(name, list(ends[0])))
     if rod.section is not None:
         for key, value in rod.section.items():
-            if not isinstance(value, (int, float)) or not value > 0:
+            if key == "name":
+                if not isinstance(value, str):
+                    errors.append("{}: section name {!r} is not a string".format(name, value))
+            elif key not in SECTION_NUMBERS:
+                errors.append("{}: unknown section property {!r}".format(name, key))
+            elif not (_is_number(value) and math.isfinite(value) and value > 0):
                 errors.append("{}: section {} = {!r} is not positive".format(name, key, value))
