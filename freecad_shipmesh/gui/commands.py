@@ -102,7 +102,10 @@ class HighlightDegenerate(Command):
 
         from .view_provider import zoom_to
 
+        from . import defects
+
         obj = selected_result()
+        defects.clear(obj)
         vobj = obj.ViewObject
         vobj.HighlightDegenerate = not vobj.HighlightDegenerate
         flags = app_result.classes(obj)

@@ -7,6 +7,8 @@ command share the position kept here, one per result object.
 
 import math
 
+import numpy as np
+
 import FreeCAD
 import FreeCADGui
 
@@ -49,11 +51,15 @@ def show(obj, index, view=None):
     _position[_key(obj)] = index
     _last[:] = [obj]
     vp = getattr(obj.ViewObject, "Proxy", None) if obj.ViewObject else None
-    if vp is not None and hasattr(vp, "focus"):
-        vp.focus(defect.get("element_indices") or [])
     sphere = focus_sphere(obj, defect)
+    reveal = None
     if sphere is not None and FreeCADGui.ActiveDocument is not None:
-        zoom_to(*sphere, view=view)
+        centre, radius, normal = sphere
+        direction = zoom_to(centre, radius, view, normal)
+        if normal is not None:  # cut away what stands between the eye and the defect
+            reveal = (np.asarray(centre) - direction * radius, direction)
+    if vp is not None and hasattr(vp, "focus"):
+        vp.focus(defect.get("element_indices") or [], reveal)
     FreeCADGui.Selection.clearSelection()
     for source, subs in app_result.source_objects_for_plates(obj, defect.get("plates") or []):
         if subs:
@@ -64,20 +70,31 @@ def show(obj, index, view=None):
 
 
 def focus_sphere(obj, defect, context=4.0):
-    """(centre, radius) to frame a defect: its elements' box, widened so that at least
-    ``context`` element sizes of the surrounding mesh show around it."""
+    """(centre, radius, normal) to frame a defect: its elements' box, widened so that at least
+    ``context`` element sizes of the surrounding mesh show around it, and their mean normal
+    (None without element indices)."""
     indices = defect.get("element_indices")
+    normal = None
     if indices:
         box = app_result.element_bound_box(obj, indices)
         centre = (box.Center.x, box.Center.y, box.Center.z)
         radius = 0.5 * box.DiagonalLength
+        normal = app_result.mean_normal(obj, indices)
     elif defect.get("centre") is not None:
         centre, radius = defect["centre"], float(defect.get("radius") or 0.0)
     else:
         return None
     count, area = defect.get("elements") or 0, defect.get("area") or 0.0
     size = math.sqrt(area / count) if count and area else radius
-    return centre, max(1.3 * radius, context * size, 1.0)
+    return centre, max(1.3 * radius, context * size, 1.0), normal
+
+
+def clear(obj):
+    """Back to the whole mesh: no outline, nothing cut away."""
+    vp = getattr(obj.ViewObject, "Proxy", None) if obj.ViewObject else None
+    if vp is not None and hasattr(vp, "focus"):
+        vp.focus([])
+    _position.pop(_key(obj), None)
 
 
 def next_index(obj):

@@ -307,6 +307,9 @@ class TaskMeshPanel:
         if self.run is not None and self.run.running():
             self.cancel()
         self._cleanup()
+        if self.result is not None and _alive(self.doc) and self.doc.getObject(
+                self.result.Name) is self.result:
+            gui_defects.clear(self.result)  # the whole mesh again, nothing cut away
         if self in _panel:
             _panel.clear()
         return True

@@ -20,7 +20,8 @@ from . import preferences
 from . import resources
 
 COLOR_MODES = ["Conformity", "Eta", "Plate"]
-FADED = (0.93, 0.93, 0.95)
+FADED = (0.72, 0.73, 0.77)  # grey enough to stay visible on a white background
+EDGE_MIN_PIXELS = 50.0  # screen pixels per element (of the mesh's box) below which edges hide
 EMISSIVE = 0.45  # share of a face colour that shows whatever the lighting
 
 
@@ -146,7 +147,10 @@ class ViewProviderShipMeshResult:
         hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
         hints.shapeType = coin.SoShapeHints.UNKNOWN_SHAPE_TYPE  # two-sided lighting for shells
         self.coords = coin.SoCoordinate3()
+        self.clip = coin.SoClipPlane()  # cuts away what hides the focused defect
+        self.clip.on = False
         self.root.addChild(hints)
+        self.root.addChild(self.clip)
         self.root.addChild(self.coords)
 
         faces = coin.SoSeparator()
@@ -161,20 +165,28 @@ class ViewProviderShipMeshResult:
             faces.addChild(node)
         self.root.addChild(faces)
 
+        # element edges: hidden by the switch (ShowElementEdges), and by the level of detail
+        # while elements are too small on screen for edges to show anything but black
         self.edge_switch = coin.SoSwitch()
-        self.edge_color, self.edges = self._line_group(self.edge_switch, 1.0)
+        self.edge_lod = coin.SoLevelOfDetail()
+        edges = coin.SoSeparator()
+        self.edge_color, self.edges = self._line_group(edges, 1.0)
+        self.edge_lod.addChild(edges)
+        self.edge_lod.addChild(coin.SoSeparator())
+        self.edge_switch.addChild(self.edge_lod)
+        self.edge_switch.whichChild = 0
         self.root.addChild(self.edge_switch)
         beams = coin.SoSeparator()
         self.beam_color, self.beams = self._line_group(beams, 3.0)
         self.root.addChild(beams)
+        focus = coin.SoSeparator()  # before the degenerate outlines: they stay on top
+        self.focus_color, self.focus_lines = self._line_group(focus, 3.0)
+        self.focus_color.rgb = (1.0, 0.6, 0.0)
+        self.root.addChild(focus)
         degenerate = coin.SoSeparator()
         self.degenerate_color, self.degenerate_lines = self._line_group(degenerate, 4.0)
         self.degenerate_style = degenerate.getChild(2)
         self.root.addChild(degenerate)
-        focus = coin.SoSeparator()
-        self.focus_color, self.focus_lines = self._line_group(focus, 3.0)
-        self.focus_color.rgb = (1.0, 0.6, 0.0)
-        self.root.addChild(focus)
         vobj.addDisplayMode(self.root, "Mesh")
         self.rebuild()
 
@@ -186,14 +198,8 @@ class ViewProviderShipMeshResult:
         style = coin.SoDrawStyle()
         style.lineWidth = width
         lines = coin.SoIndexedLineSet()
-        if isinstance(parent, coin.SoSwitch):
-            group = coin.SoSeparator()
-            parent.addChild(group)
-            parent.whichChild = 0
-        else:
-            group = parent
         for node in (light, base, style, lines):
-            group.addChild(node)
+            parent.addChild(node)
         return base, lines
 
     def rebuild(self):
@@ -220,6 +226,7 @@ class ViewProviderShipMeshResult:
         self.faces.coordIndex.setValues(0, len(faces), faces)
         edges = _index_list(unique_edges(shell))
         self.edges.coordIndex.setValues(0, len(edges), edges)
+        self.edge_lod.screenArea.setValue(EDGE_MIN_PIXELS * shell.n_shells)
         beams = _index_list(shell.beams)
         self.beams.coordIndex.setValues(0, len(beams), beams)
         degenerate = _index_list(element_edges(shell, np.flatnonzero(flags.degenerate)))
@@ -254,15 +261,24 @@ class ViewProviderShipMeshResult:
         self.material.emissiveColor.setNum(0)
         self.material.emissiveColor.setValues(0, len(glow), glow)
 
-    def focus(self, element_indices):
-        """Outline the given elements (the chosen defect) in orange; empty clears it."""
+    def focus(self, element_indices, reveal=None):
+        """Outline the given elements (the chosen defect) in orange; empty clears it.
+
+        ``reveal`` = (point, direction): hide the part of this mesh in front of the plane
+        through ``point`` facing ``direction`` (the view direction), so the defect is not
+        covered by a deck above it. It lasts until the next focus.
+        """
         shell = app_result.mesh(self.Object)
+        self.focus_lines.coordIndex.setNum(0)
+        self.clip.on = False
         if shell is None or element_indices is None or len(element_indices) == 0:
-            self.focus_lines.coordIndex.setNum(0)
             return
         lines = _index_list(element_edges(shell, element_indices))
-        self.focus_lines.coordIndex.setNum(0)
         self.focus_lines.coordIndex.setValues(0, len(lines), lines)
+        if reveal is not None:
+            point, direction = (coin.SbVec3f(*[float(v) for v in x]) for x in reveal)
+            self.clip.plane = coin.SbPlane(direction, point)
+            self.clip.on = True
 
     def count_faces(self, rgb, tol=1e-3):
         """How many faces are drawn in colour ``rgb`` (tests and the defect summary use it)."""
@@ -313,9 +329,16 @@ class ViewProviderShipMeshResult:
         action("Open report", lambda: open_report(vobj.Object), "ShipMesh_OpenReport")
         action("Next defect", lambda: FreeCADGui.runCommand("ShipMesh_NextDefect"),
                "ShipMesh_NextDefect")
+        action("Show the whole mesh", lambda: self._whole_mesh(vobj))
         for mode in COLOR_MODES:
             action("Colour by {}".format(mode.lower()),
                    lambda checked=False, m=mode: setattr(vobj, "ColorMode", m))
+
+    def _whole_mesh(self, vobj):
+        from . import defects
+
+        defects.clear(vobj.Object)
+        FreeCADGui.SendMsgToActiveView("ViewFit")
 
     def doubleClicked(self, vobj):
         open_report(vobj.Object)
@@ -345,15 +368,63 @@ def open_report(obj):
     return QtGui.QDesktopServices.openUrl(QtCore.QUrl.fromLocalFile(path))
 
 
-def zoom_to(centre, radius, view=None):
-    """Fit the 3D view to the sphere (centre, radius): camera placement, FreeCAD 0.20 and 1.x
-    alike (0.20 has no viewBoundBox)."""
+def zoom_to(centre, radius, view=None, normal=None):
+    """Fit the 3D view to the sphere (centre, radius), camera placement only, FreeCAD 0.20 and
+    1.x alike (0.20 has no viewBoundBox). With ``normal`` (of the plate there), look straight
+    at the plate from the side nearer the current view. Returns the view direction."""
     view = view or FreeCADGui.ActiveDocument.ActiveView
+    camera = view.getCameraNode()
+    if normal is not None and np.linalg.norm(normal) > 0:
+        camera.orientation.setValue(_facing(camera, np.asarray(normal, dtype=float)))
     half = max(float(radius), 1e-3) / math.sqrt(3.0)  # the box whose bounding sphere it is
     c = [float(v) for v in centre]
     box = coin.SbBox3f(c[0] - half, c[1] - half, c[2] - half, c[0] + half, c[1] + half,
                        c[2] + half)
     width, height = view.getSize()
-    camera = view.getCameraNode()
     camera.viewBoundingBox(box, float(width) / max(float(height), 1.0), 1.0)
+    _reach_whole_scene(view, camera, coin.SbVec3f(*c))
     view.redraw()
+    return np.array(_direction(camera).getValue())
+
+
+def _direction(camera):
+    return camera.orientation.getValue().multVec(coin.SbVec3f(0.0, 0.0, -1.0))
+
+
+def _facing(camera, normal):
+    """Camera orientation looking along -normal or +normal (whichever is nearer the current
+    direction), world z up unless the plate is horizontal (then y)."""
+    forward = normal / np.linalg.norm(normal)
+    if np.dot(forward, _direction(camera).getValue()) < 0:
+        forward = -forward
+    up = np.array([0.0, 0.0, 1.0]) if abs(forward[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    up = up - np.dot(up, forward) * forward
+    up /= np.linalg.norm(up)
+    back = -forward  # the camera looks down its -z
+    right = np.cross(up, back)
+    m = FreeCAD.Matrix(right[0], up[0], back[0], 0.0, right[1], up[1], back[1], 0.0,
+                       right[2], up[2], back[2], 0.0, 0.0, 0.0, 0.0, 1.0)
+    q = FreeCAD.Rotation(m).Q
+    return coin.SbRotation(q[0], q[1], q[2], q[3])
+
+
+def _reach_whole_scene(view, camera, target):
+    """viewBoundingBox sets the clipping planes around the small box, which cuts the model in
+    front of and behind it (saveImage keeps them). Step an orthographic camera back and open
+    the planes so the whole scene is between them, with the same picture."""
+    width, height = view.getSize()
+    action = coin.SoGetBoundingBoxAction(coin.SbViewportRegion(int(width), int(height)))
+    action.apply(view.getSceneGraph())
+    scene = action.getBoundingBox()
+    if scene.isEmpty():
+        return
+    reach = max(scene.getSize().length(), 1.0) + (scene.getCenter() - target).length()
+    if camera.isOfType(coin.SoOrthographicCamera.getClassTypeId()):
+        camera.position.setValue(target - _direction(camera) * reach)
+        camera.focalDistance.setValue(reach)
+        camera.nearDistance.setValue(reach * 1e-3)
+        camera.farDistance.setValue(2.0 * reach)
+    else:
+        focal = camera.focalDistance.getValue()
+        camera.nearDistance.setValue(max(focal * 1e-3, 1e-3))
+        camera.farDistance.setValue(focal + reach)

@@ -47,6 +47,40 @@ def wait_for(predicate, timeout, step=0.02):
         time.sleep(step)
 
 
+def window_screenshot(name, panel_width=460):
+    """Save the whole FreeCAD window (task panel, toolbars, 3D view) to build/screenshots/.
+
+    QWidget.grab() leaves an OpenGL view blank, so the view's own saveImage is painted into its
+    place. The combo view is widened first, so the task panel shows whole."""
+    from PySide import QtCore
+    from PySide import QtGui
+
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    mw = FreeCADGui.getMainWindow()
+    docks = [d for d in mw.findChildren(QtGui.QDockWidget) if d.isVisible()
+             and d.objectName() in ("Combo View", "Tasks", "Task panel")]
+    if docks and hasattr(mw, "resizeDocks"):
+        mw.resizeDocks(docks[:1], [panel_width], QtCore.Qt.Horizontal)
+    process_events(0.3)
+    shot = mw.grab()
+    viewports = [w for w in mw.findChildren(QtGui.QWidget)
+                 if w.isVisible() and w.metaObject().className() in (
+                     "QtGLWidget", "QuarterWidget", "SIM::Coin3D::Quarter::QuarterWidget",
+                     "Gui::View3DInventorViewer")]
+    if viewports:
+        target = max(viewports, key=lambda w: w.width() * w.height())
+        image = SCREENSHOTS / (name + "_view.png")
+        FreeCADGui.ActiveDocument.ActiveView.saveImage(str(image), target.width(),
+                                                        target.height(), "White")
+        painter = QtGui.QPainter(shot)
+        painter.drawImage(target.mapTo(mw, QtCore.QPoint(0, 0)), QtGui.QImage(str(image)))
+        painter.end()
+        image.unlink()
+    path = SCREENSHOTS / (name + ".png")
+    assert shot.save(str(path))
+    return path
+
+
 def process_gone(pid, timeout=2.0):
     """True once ``pid`` is dead: gone, or a zombie nobody reaped yet (an orphan whose new
     parent is slow to reap it is dead all the same)."""
@@ -147,3 +181,44 @@ def clean_env(monkeypatch):
 
 def environment_note():
     return "FreeCAD {} on {}".format(".".join(FreeCAD.Version()[:3]), os.uname().sysname)
+
+
+def synthetic_run(outdir, nx=30, ny=20, plates=6, size=100.0, seed=1):
+    """A run's output folder (mesh.npz, report.json, report.html) for a jittered grid of quads
+    with some triangles and one degenerate sliver, without running the mesher."""
+    import json
+
+    import numpy as np
+
+    from freecad_shipmesh.core import quality
+    from freecad_shipmesh.core.mesh import ShellMesh
+
+    rng = np.random.default_rng(seed)
+    xs, ys = np.meshgrid(np.arange(nx + 1) * size, np.arange(ny + 1) * size, indexing="ij")
+    nodes = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    inner = ((xs.ravel() > 0) & (xs.ravel() < nx * size) & (ys.ravel() > 0)
+             & (ys.ravel() < ny * size))
+    nodes[inner, :2] += rng.normal(0.0, 0.12 * size, (int(inner.sum()), 2))
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
+    quads = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]],
+                     axis=2).reshape(-1, 4)
+    split, quads = quads[:10], quads[10:]
+    tris = np.concatenate([split[:, [0, 1, 2]], split[:, [0, 2, 3]]])
+    a, b = quads[len(quads) // 2, :2]  # a sliver on the edge of a quad in the middle
+    nodes = np.vstack([nodes, 0.5 * (nodes[a] + nodes[b]) + [0.0, 0.02 * size, 0.0]])
+    tris = np.vstack([tris, [a, b, len(nodes) - 1]])
+    beams = np.stack([idx[:-1, ny // 2], idx[1:, ny // 2]], axis=1)
+    shell = ShellMesh(
+        nodes=nodes, quads=quads, triangles=tris, beams=beams,
+        quad_plate=np.arange(len(quads)) * plates // len(quads),
+        triangle_plate=np.zeros(len(tris), dtype=int), beam_rod=np.zeros(len(beams), dtype=int),
+        plate_ids=["P{}".format(i + 1) for i in range(plates)], plate_kind=["plate"] * plates,
+        plate_thickness=np.full(plates, 10.0), rod_ids=["R1"], rod_kind=["stiffener"])
+    os.makedirs(outdir, exist_ok=True)
+    shell.save_npz(os.path.join(outdir, "mesh.npz"))
+    summary = quality.summary(shell)
+    with open(os.path.join(outdir, "report.json"), "w") as handle:
+        json.dump(summary, handle)
+    with open(os.path.join(outdir, "report.html"), "w") as handle:
+        handle.write("<html><body><h1>synthetic</h1></body></html>")
+    return shell, summary

@@ -26,6 +26,13 @@ def _run_pytest():
                 sys.path.insert(0, root)
             import pytest
 
+            import freecad_shipmesh
+
+            loaded = os.path.realpath(os.path.dirname(os.path.dirname(freecad_shipmesh.__file__)))
+            if loaded != os.path.realpath(root):
+                raise RuntimeError("FreeCAD loaded the workbench from {}, not {}".format(
+                    loaded, root))
+
             code = int(pytest.main(["-p", "no:cacheprovider", "-o", "console_output_style=classic",
                                     "--rootdir", root, os.path.join(root, "tests", "gui")]
                                    + args))

@@ -6,7 +6,12 @@ is up, writes pytest's exit code and output to files and quits FreeCAD. This scr
 pytest's output (ending with its summary line) and exits with pytest's code. A FreeCAD that
 hangs or dies is killed after --timeout seconds and reported as a failure (exit 1).
 
-Usage: /usr/bin/python3 tests/gui/run_gui_tests.py [--timeout S] [pytest arguments...]
+FreeCAD runs with a fresh user folder (FREECAD_USER_HOME) whose Mod/freecad-shipmesh is this
+checkout, so the tests load this working tree (not whatever the shared Mod link points at) with
+default preferences. --layout copy installs a copy instead of a link, as the Addon Manager does.
+
+Usage: /usr/bin/python3 tests/gui/run_gui_tests.py [--timeout S] [--layout link|copy]
+       [pytest arguments...]
 """
 
 import argparse
@@ -30,16 +35,26 @@ def main(argv=None):
     parser.add_argument("--timeout", type=float, default=1500.0,
                         help="seconds before FreeCAD is killed (default %(default)s)")
     parser.add_argument("--freecad", default=shutil.which("freecad") or "freecad")
+    parser.add_argument("--layout", choices=("link", "copy"), default="link",
+                        help="how the workbench sits in the Mod folder (default %(default)s)")
     args, pytest_args = parser.parse_known_args(argv)
     if not shutil.which("xvfb-run"):
         print("run_gui_tests: xvfb-run not found (apt-get install xvfb xauth)")
         return 1
     work = pathlib.Path(tempfile.mkdtemp(prefix="shipmesh-gui-tests-"))
     result, log, output = work / "result.json", work / "pytest.log", work / "freecad.log"
+    install = work / "home" / "Mod" / "freecad-shipmesh"
+    install.parent.mkdir(parents=True)
+    if args.layout == "link":
+        install.symlink_to(ROOT, target_is_directory=True)
+    else:
+        shutil.copytree(ROOT, install, symlinks=True,
+                        ignore=shutil.ignore_patterns(".git", "build", "__pycache__", "*.pyc"))
     env = dict(os.environ)
     env.update({
         "QTWEBENGINE_DISABLE_SANDBOX": "1",
-        "SHIPMESH_ROOT": str(ROOT),
+        "FREECAD_USER_HOME": str(work / "home"),
+        "SHIPMESH_ROOT": str(install),
         "SHIPMESH_GUI_RESULT": str(result),
         "SHIPMESH_GUI_LOG": str(log),
         "SHIPMESH_GUI_ARGS": json.dumps(pytest_args),

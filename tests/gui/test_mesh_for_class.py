@@ -21,6 +21,7 @@ from conftest import assert_not_blank
 from conftest import process_events
 from conftest import screenshot
 from conftest import wait_for
+from conftest import window_screenshot
 from freecad_shipmesh.app import result as app_result
 from freecad_shipmesh.gui import preferences
 from freecad_shipmesh.gui import task_mesh
@@ -256,3 +257,35 @@ def test_source_change_marks_the_result_out_of_date(meshed):
     doc.recompute()
     assert obj.OutOfDate
     assert obj.ViewObject.Proxy.getIcon().endswith("ShipMesh_ResultOutOfDate.svg")
+
+
+@needs_cli
+def test_mesh_the_reference_g1_through_the_gui(workbench, clean_env):
+    """A real model (reference G1, imported with the command's function): the panel's result
+    agrees with its own report, and a screenshot shows it."""
+    from freecad_shipmesh.gui import commands
+
+    path = ROOT.parent / "shared" / "reference" / "GeometryData1.json"
+    if not path.exists():
+        pytest.skip("reference dictionaries not found at {}".format(path.parent))
+    doc = commands.import_dictionary(str(path))
+    panel = None
+    try:
+        panel = open_panel_by_command()
+        assert run_to_end(panel) == "ok", panel.message
+        obj = panel.result
+        data = app_result.report(obj)
+        assert obj.Elements == data["elements"] > 10000
+        assert red_faces(obj) == data["non_conforming"]
+        FreeCADGui.Selection.clearSelection()
+        FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
+        assert_not_blank(screenshot("mesh_for_class_g1", 1400, 900))
+        worst = max(range(len(app_result.defects(obj))),
+                    key=lambda i: app_result.defects(obj)[i].get("degenerate", 0))
+        panel.show_defect(worst)  # the cluster with the most degenerate triangles
+        FreeCADGui.Selection.clearSelection()
+        assert_not_blank(screenshot("mesh_for_class_g1_defect", 1400, 900, fit=False))
+        assert_not_blank(window_screenshot("mesh_for_class_g1_window"))
+    finally:
+        close_panel(panel)
+        FreeCAD.closeDocument(doc.Name)

@@ -1,0 +1,733 @@
+"""Solver input from a ShellMesh: Nastran bulk data, Abaqus/CalculiX input, Gmsh .msh and .unv.
+
+Every writer numbers the same way, so ids agree across formats (and with app.fem_export): nodes
+1..N in ``mesh.nodes`` order, shells 1..S (quads first, then triangles), beams S+1..S+B.
+Units are the mesh's: mm, N, t (tonne), s, MPa.
+
+What the writers assume, where the element dictionary is silent (each is reported in the summary):
+- a plate without a thickness gets ``DEFAULT_THICKNESS`` (10 mm);
+- a rod without a section gets ``DEFAULT_SECTION``: a 200 x 10 mm flat bar;
+- a beam's section is oriented by the normal of a shell sharing the beam's edge: the flat bar's
+  height stands along the plate normal, the section's centroid on the shell mid-plane (no offset).
+  A beam on no shell edge (a pillar) takes the global axis least aligned with it.
+- section axes: local z is that orientation (the plate normal), local y = z x beam axis;
+  ``iy`` = integral of z^2 dA (bending out of the plate, the strong axis of a stiffener),
+  ``iz`` = integral of y^2 dA.
+
+Public API:
+- ``export(mesh, path, format=None, dictionary=None, **options)`` -> summary dict
+- ``write_nastran(mesh, path, dictionary=None, ...)``, ``write_inp(mesh, path, ...)``,
+  ``write_gmsh(mesh, path, ...)`` (``.msh`` 4.1 or ``.unv``, written by Gmsh itself)
+- ``solver_model(mesh, dictionary=None, ...)`` -> ``SolverModel``: thickness groups, sections
+  and beam orientations, shared by the writers and by app.fem_export
+- ``LinearStep``: an optional static step (clamped nodes, uniform pressure, nodal forces) that
+  ``write_inp`` appends, so a CalculiX run needs nothing else.
+"""
+
+import dataclasses
+import math
+import os
+import re
+import time
+
+import numpy as np
+
+DEFAULT_THICKNESS = 10.0  # mm, for plates the dictionary gives no thickness
+DEFAULT_FLAT_BAR = (200.0, 10.0)  # mm, height x thickness of the default stiffener section
+NASTRAN_EXTENSIONS = ("bdf", "nas", "dat")
+FORMAT_ALIASES = {
+    "bdf": "nastran", "nas": "nastran", "nastran": "nastran",
+    "inp": "inp", "abaqus": "inp", "calculix": "inp", "ccx": "inp",
+    "msh": "msh", "gmsh": "msh",
+    "unv": "unv",
+}
+ROWS_PER_CHUNK = 20000  # rows formatted per string operation when writing large tables
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """A linear elastic isotropic material (MPa, t/mm3)."""
+
+    name: str = "STEEL"
+    youngs: float = 206000.0
+    poisson: float = 0.3
+    density: float = 7.85e-9
+
+    @property
+    def shear(self):
+        return self.youngs / (2.0 * (1.0 + self.poisson))
+
+
+STEEL = Material()
+
+
+def flat_bar(height, thickness):
+    """Section of a flat bar standing on its plate (height along the plate normal), mm units.
+
+    The torsion constant is the thin-rectangle approximation h t^3 / 3 (1 - 0.63 t / h)."""
+    h, t = float(height), float(thickness)
+    short, long_ = min(h, t), max(h, t)
+    return {
+        "area": h * t,
+        "iy": t * h**3 / 12.0,
+        "iz": h * t**3 / 12.0,
+        "j": long_ * short**3 / 3.0 * (1.0 - 0.63 * short / long_),
+        "name": "FB{:g}x{:g}".format(h, t),
+    }
+
+
+DEFAULT_SECTION = flat_bar(*DEFAULT_FLAT_BAR)
+
+
+@dataclasses.dataclass
+class LinearStep:
+    """A linear static step for ``write_inp``: clamped nodes (all six dofs), a uniform pressure
+    on the shells and nodal forces. Node indices are 0-based rows of ``mesh.nodes``.
+
+    ``pressure`` (MPa) is written as the *DLOAD label P value unchanged; with CalculiX 2.20 a
+    positive P moves an S4/S3 shell along its element normal (measured in tests/core)."""
+
+    fixed_nodes: np.ndarray = None
+    pressure: float = 0.0
+    pressure_plates: list = None  # plate ids the pressure acts on; None: every shell
+    forces: np.ndarray = None  # (K, 4): node index, fx, fy, fz (N)
+    name: str = "STATIC"
+
+
+@dataclasses.dataclass
+class SolverModel:
+    """What a solver needs beyond the arrays: one shell section per distinct thickness, one beam
+    section per distinct rod section, and an orientation per beam and per rod."""
+
+    plate_thickness: np.ndarray  # (P,) mm, defaults filled in
+    defaulted_plates: list  # plate ids that got the default thickness
+    thickness_values: np.ndarray  # (K,) distinct thicknesses
+    plate_group: np.ndarray  # (P,) index into thickness_values
+    shell_group: np.ndarray  # (S,) index into thickness_values, quads then triangles
+    shell_plate: np.ndarray  # (S,) plate index per shell
+    rod_sections: list  # (R,) section dict per rod, defaults filled in
+    defaulted_rods: list  # rod ids that got the default section
+    section_values: list  # distinct section dicts
+    rod_section: np.ndarray  # (R,) index into section_values
+    beam_orientation: np.ndarray  # (B, 3) unit vector normal to each beam
+    rod_orientation: np.ndarray  # (R, 3) the rod's reference orientation (NaN: rod has no beams)
+    warnings: list = dataclasses.field(default_factory=list)
+
+
+def solver_model(mesh, dictionary=None, default_thickness=DEFAULT_THICKNESS,
+                 default_section=None):
+    """Thickness and section assignments with their documented defaults, and beam orientations.
+
+    ``dictionary`` (an ElementDictionary) fills thicknesses the mesh lacks and gives rod sections.
+    """
+    default_section = dict(default_section or DEFAULT_SECTION)
+    thickness = np.array(mesh.plate_thickness, dtype=float, copy=True)
+    if thickness.shape[0] != len(mesh.plate_ids):
+        thickness = np.resize(thickness, len(mesh.plate_ids))
+    if dictionary is not None:
+        for i, pid in enumerate(mesh.plate_ids):
+            plate = dictionary.plates.get(pid)
+            if not np.isfinite(thickness[i]) and plate is not None and plate.thickness:
+                thickness[i] = float(plate.thickness)
+    missing = ~np.isfinite(thickness) | (thickness <= 0.0)
+    used_plates = np.zeros(len(mesh.plate_ids), dtype=bool)
+    used_plates[mesh.quad_plate] = True
+    used_plates[mesh.triangle_plate] = True
+    defaulted = [mesh.plate_ids[i] for i in np.flatnonzero(missing & used_plates)]
+    thickness[missing] = float(default_thickness)
+    values, group = np.unique(thickness, return_inverse=True)
+    shell_plate = np.concatenate([mesh.quad_plate, mesh.triangle_plate]).astype(np.int64)
+    shell_group = group[shell_plate] if len(shell_plate) else np.zeros(0, dtype=np.int64)
+
+    warnings = []
+    sections, defaulted_rods = [], []
+    used_rods = np.zeros(len(mesh.rod_ids), dtype=bool)
+    used_rods[mesh.beam_rod] = True
+    for i, rid in enumerate(mesh.rod_ids):
+        rod = dictionary.rods.get(rid) if dictionary is not None else None
+        section = _complete_section(rod.section if rod is not None else None)
+        if section is None:
+            if rod is not None and rod.section:
+                warnings.append("rod {}: section {} lacks area or iy; the default {} is used"
+                                .format(rid, rod.section, default_section["name"]))
+            section = dict(default_section)
+            if used_rods[i]:
+                defaulted_rods.append(rid)
+        sections.append(section)
+    keys, section_values, rod_section = {}, [], np.zeros(len(sections), dtype=np.int64)
+    for i, section in enumerate(sections):
+        key = tuple(round(section[k], 9) for k in ("area", "iy", "iz", "j"))
+        if key not in keys:
+            keys[key] = len(section_values)
+            section_values.append(section)
+        rod_section[i] = keys[key]
+    beam_orientation, rod_orientation = beam_orientations(mesh)
+    return SolverModel(
+        plate_thickness=thickness, defaulted_plates=defaulted, thickness_values=values,
+        plate_group=group, shell_group=shell_group, shell_plate=shell_plate,
+        rod_sections=sections, defaulted_rods=defaulted_rods, section_values=section_values,
+        rod_section=rod_section, beam_orientation=beam_orientation,
+        rod_orientation=rod_orientation, warnings=warnings,
+    )
+
+
+def _complete_section(section):
+    """A dictionary section with every property, or None when area or iy is missing: iz and j
+    default to those of the rectangle with the same area and iy."""
+    if not section or not section.get("area") or not section.get("iy"):
+        return None
+    out = {k: float(section[k]) for k in ("area", "iy", "iz", "j") if section.get(k)}
+    height, width = equivalent_rectangle(out)
+    out.setdefault("iz", height * width**3 / 12.0)
+    out.setdefault("j", flat_bar(height, width)["j"])
+    out["name"] = str(section.get("name") or "SEC")
+    return out
+
+
+def equivalent_rectangle(section):
+    """Height (along the plate normal) and width of the rectangle with the section's area and
+    iy: what CalculiX gets, since its B31 beams are expanded into bricks of a given shape."""
+    area, iy = float(section["area"]), float(section["iy"])
+    height = math.sqrt(12.0 * iy / area)
+    return height, area / height
+
+
+def beam_orientations(mesh):
+    """Unit vectors normal to each beam, and one per rod.
+
+    A rod's reference is the normal of a shell sharing the edge of its first beam that lies on a
+    shell edge (so the stiffener's height stands along its plate's normal); each beam takes it
+    made orthogonal to the beam. Beams of rods on no shell edge take the global axis least
+    aligned with the beam, made orthogonal to it."""
+    nodes, beams = mesh.nodes, mesh.beams
+    n_rods = len(mesh.rod_ids)
+    rod_ref = np.full((n_rods, 3), np.nan)
+    if len(beams) == 0:
+        return np.zeros((0, 3)), rod_ref
+    axis = nodes[beams[:, 1]] - nodes[beams[:, 0]]
+    axis /= np.maximum(np.linalg.norm(axis, axis=1), 1e-300)[:, None]
+    shell_normal, edge_keys, edge_shell = _shell_edges(mesh)
+    found = np.zeros(len(beams), dtype=bool)
+    normal = np.full((len(beams), 3), np.nan)
+    if len(edge_keys):
+        order = np.argsort(edge_keys, kind="stable")
+        sorted_keys = edge_keys[order]
+        lo, hi = np.minimum(beams[:, 0], beams[:, 1]), np.maximum(beams[:, 0], beams[:, 1])
+        keys = lo * len(nodes) + hi
+        pos = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+        found = sorted_keys[pos] == keys
+        normal[found] = shell_normal[edge_shell[order[pos[found]]]]
+        found &= np.isfinite(normal).all(axis=1)
+    if found.any():
+        rods_found, first = np.unique(mesh.beam_rod[found], return_index=True)
+        rod_ref[rods_found] = normal[np.flatnonzero(found)[first]]
+    ref = rod_ref[mesh.beam_rod]
+    out = ref - np.sum(ref * axis, axis=1)[:, None] * axis
+    length = np.linalg.norm(out, axis=1)
+    bad = ~np.isfinite(length) | (length < 1e-3)
+    if bad.any():
+        fallback = np.eye(3)[np.argmin(np.abs(axis[bad]), axis=1)]
+        fallback -= np.sum(fallback * axis[bad], axis=1)[:, None] * axis[bad]
+        out[bad] = fallback
+        length[bad] = np.linalg.norm(fallback, axis=1)
+    out /= length[:, None]
+    # rods with no shell reference: the orientation of their first beam
+    missing = ~np.isfinite(rod_ref).all(axis=1)
+    if missing.any():
+        rods, first = np.unique(mesh.beam_rod, return_index=True)
+        take = missing[rods]
+        rod_ref[rods[take]] = out[first[take]]
+    return out, rod_ref
+
+
+def _shell_edges(mesh):
+    """Unit normal per shell, and every shell edge as a sorted node-pair key with its shell."""
+    nodes = mesh.nodes
+    quads, tris = mesh.quads, mesh.triangles
+    q_normal = np.cross(nodes[quads[:, 2]] - nodes[quads[:, 0]],
+                        nodes[quads[:, 3]] - nodes[quads[:, 1]]) if len(quads) else np.zeros((0, 3))
+    t_normal = np.cross(nodes[tris[:, 1]] - nodes[tris[:, 0]],
+                        nodes[tris[:, 2]] - nodes[tris[:, 0]]) if len(tris) else np.zeros((0, 3))
+    normal = np.concatenate([q_normal, t_normal])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal /= np.linalg.norm(normal, axis=1)[:, None]
+    pairs, owners = [], []
+    for conn, offset in ((quads, 0), (tris, len(quads))):
+        k = conn.shape[1]
+        for i in range(k):
+            pairs.append(np.stack([conn[:, i], conn[:, (i + 1) % k]], axis=1))
+            owners.append(np.arange(len(conn)) + offset)
+    pairs = np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=np.int64)
+    owners = np.concatenate(owners) if owners else np.zeros(0, dtype=np.int64)
+    keys = np.minimum(pairs[:, 0], pairs[:, 1]) * len(nodes) + np.maximum(pairs[:, 0], pairs[:, 1])
+    return normal, keys, owners
+
+
+# ----------------------------------------------------------------------------------------------
+# Entry point
+
+
+def export(mesh, path, format=None, dictionary=None, **options):
+    """Write ``mesh`` to ``path`` in the format its extension names (bdf/nas, inp, msh, unv) or
+    ``format``; returns the writer's summary (counts, defaults used, seconds)."""
+    fmt = (format or os.path.splitext(str(path))[1].lstrip(".")).lower()
+    kind = FORMAT_ALIASES.get(fmt)
+    if kind is None:
+        raise ValueError("unknown export format {!r} (bdf, nas, inp, msh, unv)".format(fmt))
+    if kind == "nastran":
+        return write_nastran(mesh, path, dictionary=dictionary, **options)
+    if kind == "inp":
+        return write_inp(mesh, path, dictionary=dictionary, **options)
+    return write_gmsh(mesh, path, dictionary=dictionary, format=kind, **options)
+
+
+def _summary(fmt, path, mesh, model, started, **extra):
+    out = {
+        "format": fmt,
+        "path": str(path),
+        "nodes": int(len(mesh.nodes)),
+        "quads": int(len(mesh.quads)),
+        "triangles": int(len(mesh.triangles)),
+        "beams": int(len(mesh.beams)),
+        "default_thickness_plates": list(model.defaulted_plates) if model else [],
+        "default_section_rods": list(model.defaulted_rods) if model else [],
+        "warnings": list(model.warnings) if model else [],
+    }
+    out.update(extra)
+    out["seconds"] = round(time.perf_counter() - started, 4)
+    return out
+
+
+def _rows(fmt, array):
+    """Format a 2D array row by row with one %-operation per chunk (fast on 200k rows)."""
+    array = np.asarray(array)
+    parts = []
+    for start in range(0, len(array), ROWS_PER_CHUNK):
+        chunk = array[start:start + ROWS_PER_CHUNK]
+        parts.append((fmt * len(chunk)) % tuple(chunk.ravel().tolist()))
+    return "".join(parts)
+
+
+def _records(fmt, columns):
+    """Like _rows for columns of mixed types (ints and floats)."""
+    n = len(columns[0])
+    parts = []
+    for start in range(0, n, ROWS_PER_CHUNK):
+        cols = [c[start:start + ROWS_PER_CHUNK].tolist() for c in columns]
+        flat = [v for row in zip(*cols) for v in row]
+        parts.append((fmt * len(cols[0])) % tuple(flat))
+    return "".join(parts)
+
+
+def _clean(values, decimals):
+    """Round and turn -0.0 into 0.0 (strict readers and diff tools dislike a negative zero)."""
+    return np.round(np.asarray(values, dtype=float), decimals) + 0.0
+
+
+# ----------------------------------------------------------------------------------------------
+# Nastran
+
+
+def nastran_real(value, width=8):
+    """A Nastran real in at most ``width`` characters: always with a decimal point, never -0.,
+    the most significant digits that fit (exponent written as E-9 style)."""
+    v = float(value) + 0.0
+    if not math.isfinite(v):
+        raise ValueError("cannot write {!r} as a Nastran real".format(value))
+    if v == 0.0:
+        return "0."
+    best = None
+    for digits in range(width, 0, -1):
+        text = "{:.{}G}".format(v, digits)
+        if "E" in text:
+            mantissa, exponent = text.split("E")
+            if "." not in mantissa:
+                mantissa += "."
+            text = mantissa + "E" + str(int(exponent))
+        elif "." not in text:
+            text += "."
+        if text.startswith("0.") and len(text) > 2:
+            text = text[1:]
+        elif text.startswith("-0.") and len(text) > 3:
+            text = "-" + text[2:]
+        if len(text) <= width:
+            best = text
+            break
+    if best is None or float(best) == 0.0:
+        raise ValueError("{!r} does not fit a {}-character Nastran field".format(value, width))
+    return best
+
+
+def _field8(value):
+    if value is None:
+        return " " * 8
+    if isinstance(value, (int, np.integer)):
+        text = str(int(value))
+    elif isinstance(value, str):
+        text = value
+    else:
+        text = nastran_real(value)
+    if len(text) > 8:
+        raise ValueError("Nastran field {!r} is longer than 8 characters".format(text))
+    return text.rjust(8)
+
+
+def _card(name, *fields):
+    """One small-field card (continuation lines with blank markers when over 8 data fields)."""
+    cells = [_field8(f) for f in fields]
+    lines = [name.ljust(8) + "".join(cells[:8])]
+    for start in range(8, len(cells), 8):
+        lines.append(" " * 8 + "".join(cells[start:start + 8]))
+    return "\n".join(line.rstrip() for line in lines) + "\n"
+
+
+def write_nastran(mesh, path, dictionary=None, material=STEEL,
+                  default_thickness=DEFAULT_THICKNESS, default_section=None):
+    """Nastran bulk data (no executive/case control: include it after BEGIN BULK).
+
+    GRID in large field (16 characters, 6 decimals: micrometre precision to 100 km), the rest in
+    small fixed 8-character fields: MAT1, one PSHELL per distinct thickness (MID1 = MID2 = MID3:
+    membrane, bending and transverse shear), one PBAR per distinct rod section, CQUAD4, CTRIA3,
+    CBAR with an orientation vector (see module docstring)."""
+    started = time.perf_counter()
+    model = solver_model(mesh, dictionary, default_thickness, default_section)
+    n_shell_props = len(model.thickness_values)
+    bar_pid = n_shell_props + 1 + np.arange(len(model.section_values))
+    mid = 1
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write("$ freecad-shipmesh Nastran bulk data: units mm, N, t, s, MPa\n")
+        f.write("$ {} nodes, {} CQUAD4, {} CTRIA3, {} CBAR\n".format(
+            len(mesh.nodes), len(mesh.quads), len(mesh.triangles), len(mesh.beams)))
+        if model.defaulted_plates:
+            f.write("$ default thickness {:g} mm for {} plates without one: {}\n".format(
+                default_thickness, len(model.defaulted_plates),
+                _short_list(model.defaulted_plates)))
+        if model.defaulted_rods:
+            f.write("$ default section {} for {} rods without one: {}\n".format(
+                (default_section or DEFAULT_SECTION)["name"], len(model.defaulted_rods),
+                _short_list(model.defaulted_rods)))
+        f.write("$ CBAR orientation: normal of the shell on the beam's edge, else the global\n"
+                "$ axis least aligned with the beam; PBAR I1 = iy (out of the plate)\n")
+        f.write(_card("MAT1", mid, material.youngs, None, material.poisson, material.density))
+        for k, t in enumerate(model.thickness_values):
+            plates = [mesh.plate_ids[i] for i in np.flatnonzero(model.plate_group == k)]
+            f.write("$ PSHELL {}: t = {:g} mm, plates {}\n".format(k + 1, t, _short_list(plates)))
+            f.write(_card("PSHELL", k + 1, mid, float(t), mid, None, mid))
+        for k, section in enumerate(model.section_values):
+            f.write("$ PBAR {}: {}\n".format(bar_pid[k], section["name"]))
+            f.write(_card("PBAR", int(bar_pid[k]), mid, section["area"], section["iy"],
+                          section["iz"], section["j"]))
+        coords = _clean(mesh.nodes, 6)
+        ids = np.arange(1, len(coords) + 1)
+        if len(coords) and np.abs(coords).max() >= 1e8:
+            raise ValueError("coordinates beyond 1e8 mm do not fit the GRID* format used")
+        f.write(_records("GRID*   %16d                %16.6f%16.6f\n*       %16.6f\n",
+                         [ids, coords[:, 0], coords[:, 1], coords[:, 2]]))
+        n_quads = len(mesh.quads)
+        if n_quads:
+            pid = model.shell_group[:n_quads] + 1
+            table = np.column_stack([np.arange(1, n_quads + 1), pid, mesh.quads + 1])
+            f.write(_rows("CQUAD4  %8d%8d%8d%8d%8d%8d\n", table))
+        n_tris = len(mesh.triangles)
+        if n_tris:
+            pid = model.shell_group[n_quads:] + 1
+            table = np.column_stack([np.arange(n_quads + 1, n_quads + n_tris + 1), pid,
+                                     mesh.triangles + 1])
+            f.write(_rows("CTRIA3  %8d%8d%8d%8d%8d\n", table))
+        if len(mesh.beams):
+            first = n_quads + n_tris + 1
+            eid = np.arange(first, first + len(mesh.beams))
+            pid = bar_pid[model.rod_section[mesh.beam_rod]]
+            v = _clean(model.beam_orientation, 5)
+            f.write(_records("CBAR    %8d%8d%8d%8d%8.5f%8.5f%8.5f\n",
+                             [eid, pid, mesh.beams[:, 0] + 1, mesh.beams[:, 1] + 1,
+                              v[:, 0], v[:, 1], v[:, 2]]))
+    return _summary("nastran", path, mesh, model, started,
+                    shell_properties=int(n_shell_props),
+                    beam_properties=int(len(model.section_values)))
+
+
+def _short_list(items, limit=20):
+    items = [str(i) for i in items]
+    if len(items) <= limit:
+        return " ".join(items)
+    return " ".join(items[:limit]) + " ... ({} more)".format(len(items) - limit)
+
+
+# ----------------------------------------------------------------------------------------------
+# Abaqus / CalculiX
+
+
+def set_names(prefix, ids):
+    """Solver-safe, unique (case-insensitively) set names prefix_<id>: letters, digits and
+    underscores, at most 80 characters."""
+    names, seen = [], set()
+    for raw in ids:
+        base = prefix + re.sub(r"[^A-Za-z0-9_]", "_", str(raw))
+        base = base[:72]
+        name, k = base, 1
+        while name.upper() in seen:
+            k += 1
+            name = "{}_{}".format(base, k)
+        seen.add(name.upper())
+        names.append(name)
+    return names
+
+
+def _write_set(f, header, ids):
+    if len(ids) and ids[-1] - ids[0] + 1 == len(ids) and np.all(np.diff(ids) == 1):
+        f.write("{}, GENERATE\n{}, {}, 1\n".format(header, ids[0], ids[-1]))
+        return
+    f.write(header + "\n")
+    full = len(ids) // 16 * 16
+    if full:
+        f.write(_rows("%d, " * 15 + "%d\n", ids[:full].reshape(-1, 16)))
+    if len(ids) > full:
+        f.write(", ".join(str(i) for i in ids[full:].tolist()) + "\n")
+
+
+def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEFAULT_THICKNESS,
+              default_section=None, dialect="calculix", step=None):
+    """Abaqus / CalculiX input: *NODE, *ELEMENT S4 / S3 / B31, an ELSET per plate (P_<id>) and
+    per rod (R_<id>), a *SHELL SECTION per distinct thickness, a *BEAM SECTION per rod with its
+    orientation line (the 1-direction: the plate normal), *MATERIAL with *ELASTIC and *DENSITY.
+
+    ``dialect="calculix"`` writes each rod's section as SECTION=RECT (the rectangle of equal area
+    and iy: CalculiX expands B31 into bricks and accepts GENERAL only for its U1 element);
+    ``dialect="abaqus"`` writes *BEAM GENERAL SECTION, SECTION=GENERAL (A, I11, I12, I22, J).
+    ``step`` (a LinearStep) appends a static step with outputs in .dat (*NODE PRINT) and .frd."""
+    if dialect not in ("calculix", "abaqus"):
+        raise ValueError("dialect must be 'calculix' or 'abaqus', not {!r}".format(dialect))
+    started = time.perf_counter()
+    model = solver_model(mesh, dictionary, default_thickness, default_section)
+    n_quads, n_tris, n_beams = len(mesh.quads), len(mesh.triangles), len(mesh.beams)
+    n_shells = n_quads + n_tris
+    plate_names = set_names("P_", mesh.plate_ids)
+    rod_names = set_names("R_", mesh.rod_ids)
+    mat = material.name.upper()
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write("** freecad-shipmesh Abaqus/CalculiX input ({}): units mm, N, t, s, MPa\n"
+                .format(dialect))
+        f.write("** {} nodes, {} S4, {} S3, {} B31\n".format(len(mesh.nodes), n_quads, n_tris,
+                                                           n_beams))
+        if model.defaulted_plates:
+            f.write("** default thickness {:g} mm for {} plates without one: {}\n".format(
+                default_thickness, len(model.defaulted_plates),
+                _short_list(model.defaulted_plates)))
+        if model.defaulted_rods:
+            f.write("** default section {} for {} rods without one: {}\n".format(
+                (default_section or DEFAULT_SECTION)["name"], len(model.defaulted_rods),
+                _short_list(model.defaulted_rods)))
+        f.write("*HEADING\nfreecad-shipmesh shell and beam model\n")
+        coords = _clean(mesh.nodes, 9)
+        f.write("*NODE, NSET=NALL\n")
+        f.write(_records("%d, %.12g, %.12g, %.12g\n",
+                         [np.arange(1, len(coords) + 1), coords[:, 0], coords[:, 1],
+                          coords[:, 2]]))
+        if n_quads:
+            f.write("*ELEMENT, TYPE=S4, ELSET=EQUADS\n")
+            f.write(_rows("%d, %d, %d, %d, %d\n",
+                          np.column_stack([np.arange(1, n_quads + 1), mesh.quads + 1])))
+        if n_tris:
+            f.write("*ELEMENT, TYPE=S3, ELSET=ETRIAS\n")
+            f.write(_rows("%d, %d, %d, %d\n",
+                          np.column_stack([np.arange(n_quads + 1, n_shells + 1),
+                                           mesh.triangles + 1])))
+        if n_beams:
+            f.write("*ELEMENT, TYPE=B31, ELSET=EBEAMS\n")
+            f.write(_rows("%d, %d, %d\n",
+                          np.column_stack([np.arange(n_shells + 1, n_shells + n_beams + 1),
+                                           mesh.beams + 1])))
+        if n_shells:
+            f.write("*ELSET, ELSET=ESHELLS\n" + "".join(
+                name + "\n" for name, n in (("EQUADS", n_quads), ("ETRIAS", n_tris)) if n))
+        # per plate, per rod, per thickness sets
+        shell_ids = np.arange(1, n_shells + 1)
+        order = np.argsort(model.shell_plate, kind="stable")
+        bounds = np.searchsorted(model.shell_plate[order], np.arange(len(mesh.plate_ids) + 1))
+        for i, name in enumerate(plate_names):
+            members = shell_ids[order[bounds[i]:bounds[i + 1]]]
+            if len(members):
+                _write_set(f, "*ELSET, ELSET=" + name, members)
+        beam_ids = np.arange(n_shells + 1, n_shells + n_beams + 1)
+        order_b = np.argsort(mesh.beam_rod, kind="stable")
+        bounds_b = np.searchsorted(mesh.beam_rod[order_b], np.arange(len(mesh.rod_ids) + 1))
+        rods_used = []
+        for i, name in enumerate(rod_names):
+            members = beam_ids[order_b[bounds_b[i]:bounds_b[i + 1]]]
+            if len(members):
+                _write_set(f, "*ELSET, ELSET=" + name, members)
+                rods_used.append(i)
+        f.write("*MATERIAL, NAME={}\n*ELASTIC\n{:.12g}, {:.12g}\n*DENSITY\n{:.12g}\n".format(
+            mat, material.youngs, material.poisson, material.density))
+        shell_sections = []
+        for k, t in enumerate(model.thickness_values):
+            members = shell_ids[model.shell_group == k]
+            if not len(members):
+                continue
+            name = "SHELL_{}".format(k + 1)
+            plates = [mesh.plate_ids[i] for i in np.flatnonzero(model.plate_group == k)]
+            f.write("** {}: t = {:g} mm, plates {}\n".format(name, t, _short_list(plates)))
+            _write_set(f, "*ELSET, ELSET=" + name, members)
+            f.write("*SHELL SECTION, ELSET={}, MATERIAL={}\n{:.12g}\n".format(name, mat, t))
+            shell_sections.append({"elset": name, "thickness": float(t),
+                                   "elements": int(len(members))})
+        for i in rods_used:
+            section = model.rod_sections[i]
+            n1 = _clean(model.rod_orientation[i], 9)
+            direction = "{:.9g}, {:.9g}, {:.9g}\n".format(*n1)
+            f.write("** {}: {}\n".format(rod_names[i], section["name"]))
+            if dialect == "calculix":
+                height, width = equivalent_rectangle(section)
+                f.write("*BEAM SECTION, ELSET={}, MATERIAL={}, SECTION=RECT\n".format(
+                    rod_names[i], mat))
+                f.write("{:.9g}, {:.9g}\n".format(height, width) + direction)
+            else:
+                f.write("*BEAM GENERAL SECTION, ELSET={}, SECTION=GENERAL, DENSITY={:.9g}\n"
+                        .format(rod_names[i], material.density))
+                f.write("{:.9g}, {:.9g}, 0., {:.9g}, {:.9g}\n".format(
+                    section["area"], section["iz"], section["iy"], section["j"]) + direction)
+                f.write("{:.9g}, {:.9g}\n".format(material.youngs, material.shear))
+        if step is not None:
+            _write_step(f, mesh, model, step, plate_names)
+    return _summary("inp", path, mesh, model, started, dialect=dialect,
+                    shell_sections=shell_sections, beam_sections=len(rods_used),
+                    plate_sets=plate_names, rod_sets=[rod_names[i] for i in rods_used])
+
+
+def _write_step(f, mesh, model, step, plate_names):
+    """A linear static step: *BOUNDARY on the clamped nodes, *DLOAD pressure, *CLOAD forces."""
+    if step.fixed_nodes is not None and len(step.fixed_nodes):
+        fixed = np.unique(np.asarray(step.fixed_nodes, dtype=np.int64)) + 1
+        _write_set(f, "*NSET, NSET=NFIXED", fixed)
+    f.write("*STEP\n*STATIC\n")
+    if step.fixed_nodes is not None and len(step.fixed_nodes):
+        f.write("*BOUNDARY\nNFIXED, 1, 6\n")
+    if step.pressure:
+        if step.pressure_plates is None:
+            targets = ["ESHELLS"]
+        else:
+            index = {pid: i for i, pid in enumerate(mesh.plate_ids)}
+            targets = [plate_names[index[p]] for p in step.pressure_plates]
+        f.write("*DLOAD\n")
+        for target in targets:
+            f.write("{}, P, {:.12g}\n".format(target, float(step.pressure)))
+    if step.forces is not None and len(step.forces):
+        forces = np.asarray(step.forces, dtype=float).reshape(-1, 4)
+        f.write("*CLOAD\n")
+        for node, fx, fy, fz in forces.tolist():
+            for dof, value in ((1, fx), (2, fy), (3, fz)):
+                if value:
+                    f.write("{}, {}, {:.12g}\n".format(int(node) + 1, dof, value))
+    f.write("*NODE PRINT, NSET=NALL\nU\n*NODE FILE\nU\n*EL FILE\nS\n*END STEP\n")
+
+
+# ----------------------------------------------------------------------------------------------
+# Gmsh .msh and .unv through Gmsh's own writers
+
+
+def write_gmsh(mesh, path, dictionary=None, format=None, default_thickness=DEFAULT_THICKNESS,
+               default_section=None):
+    """Gmsh .msh 4.1 or I-deas .unv, written by Gmsh from a discrete model built from the
+    arrays: one discrete surface and physical group (P_<plate id>) per plate, one discrete curve
+    and physical group (R_<rod id>) per rod; physical tags are plates 1..P, rods P+1..P+R.
+    Node and element ids are the module's numbering.
+    A node in no element is not written (Gmsh saves only what physical groups hold)."""
+    import gmsh
+
+    started = time.perf_counter()
+    kind = FORMAT_ALIASES.get((format or os.path.splitext(str(path))[1].lstrip(".")).lower())
+    if kind not in ("msh", "unv"):
+        raise ValueError("write_gmsh writes .msh or .unv, not {!r}".format(path))
+    model = solver_model(mesh, dictionary, default_thickness, default_section)
+    n_quads, n_tris = len(mesh.quads), len(mesh.triangles)
+    n_shells = n_quads + n_tris
+    n_nodes = len(mesh.nodes)
+    # each node is stored on the first plate (else rod) that uses it
+    big = np.iinfo(np.int64).max
+    plate_owner = np.full(n_nodes, big, dtype=np.int64)
+    if n_quads:
+        np.minimum.at(plate_owner, mesh.quads.ravel(), np.repeat(mesh.quad_plate, 4))
+    if n_tris:
+        np.minimum.at(plate_owner, mesh.triangles.ravel(), np.repeat(mesh.triangle_plate, 3))
+    rod_owner = np.full(n_nodes, big, dtype=np.int64)
+    if len(mesh.beams):
+        np.minimum.at(rod_owner, mesh.beams.ravel(), np.repeat(mesh.beam_rod, 2))
+    plate_names = set_names("P_", mesh.plate_ids)
+    rod_names = set_names("R_", mesh.rod_ids)
+    orphans = int(np.sum((plate_owner == big) & (rod_owner == big)))
+
+    was_initialized = gmsh.isInitialized()
+    if not was_initialized:
+        gmsh.initialize(readConfigFiles=False)
+    previous_model = gmsh.model.getCurrent() if was_initialized else None
+    saved = {}
+    name = "shipmesh_export_{}".format(os.getpid())
+    try:
+        for option, value in (("General.Terminal", 0), ("Mesh.SaveAll", 0),
+                              ("Mesh.MshFileVersion", 4.1), ("Mesh.Binary", 0),
+                              ("Mesh.SaveGroupsOfNodes", 1), ("Mesh.SaveGroupsOfElements", 1)):
+            try:
+                saved[option] = gmsh.option.getNumber(option)
+                gmsh.option.setNumber(option, value)
+            except Exception:  # an option this Gmsh version does not know
+                saved.pop(option, None)
+        gmsh.model.add(name)
+        shell_ids = np.arange(1, n_shells + 1)
+        shell_nodes = [mesh.quads, mesh.triangles]
+        shell_plates = [mesh.quad_plate, mesh.triangle_plate]
+        shell_offsets = [0, n_quads]
+        for i, pname in enumerate(plate_names):
+            tag = i + 1
+            types, tags, conns = [], [], []
+            for gtype, conn, plates, offset in zip((3, 2), shell_nodes, shell_plates,
+                                                   shell_offsets):
+                sel = np.flatnonzero(plates == i)
+                if len(sel):
+                    types.append(gtype)
+                    tags.append(shell_ids[sel + offset].tolist())
+                    conns.append((conn[sel] + 1).ravel().tolist())
+            owned = np.flatnonzero(plate_owner == i)
+            if not types and not len(owned):
+                continue
+            gmsh.model.addDiscreteEntity(2, tag)
+            if len(owned):
+                gmsh.model.mesh.addNodes(2, tag, (owned + 1).tolist(),
+                                         mesh.nodes[owned].ravel().tolist())
+            if types:
+                gmsh.model.mesh.addElements(2, tag, types, tags, conns)
+                gmsh.model.addPhysicalGroup(2, [tag], tag, name=pname)
+        first_beam = n_shells + 1
+        for i, rname in enumerate(rod_names):
+            tag = i + 1
+            sel = np.flatnonzero(mesh.beam_rod == i)
+            owned = np.flatnonzero((rod_owner == i) & (plate_owner == big))
+            if not len(sel) and not len(owned):
+                continue
+            gmsh.model.addDiscreteEntity(1, tag)
+            if len(owned):
+                gmsh.model.mesh.addNodes(1, tag, (owned + 1).tolist(),
+                                         mesh.nodes[owned].ravel().tolist())
+            if len(sel):
+                gmsh.model.mesh.addElements(1, tag, [1], [(sel + first_beam).tolist()],
+                                            [(mesh.beams[sel] + 1).ravel().tolist()])
+                # physical tags unique over dimensions: .unv numbers groups globally
+                gmsh.model.addPhysicalGroup(1, [tag], len(plate_names) + tag, name=rname)
+        gmsh.write(str(path))
+    finally:
+        try:
+            gmsh.model.setCurrent(name)
+            gmsh.model.remove()
+        except Exception:  # the model does not exist when add() failed
+            pass
+        for option, value in saved.items():
+            gmsh.option.setNumber(option, value)
+        if not was_initialized:
+            gmsh.finalize()
+        elif previous_model:
+            gmsh.model.setCurrent(previous_model)
+    return _summary(kind, path, mesh, model, started, orphan_nodes=orphans,
+                    plate_groups=int(np.count_nonzero(np.bincount(
+                        model.shell_plate, minlength=len(mesh.plate_ids)))),
+                    rod_groups=int(np.count_nonzero(np.bincount(
+                        mesh.beam_rod, minlength=len(mesh.rod_ids)))))
