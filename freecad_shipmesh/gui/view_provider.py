@@ -22,7 +22,11 @@ from . import resources
 COLOR_MODES = ["Conformity", "Eta", "Plate"]
 FADED = (0.72, 0.73, 0.77)  # grey enough to stay visible on a white background
 EDGE_MIN_PIXELS = 50.0  # screen pixels per element (of the mesh's box) below which edges hide
-EMISSIVE = 0.45  # share of a face colour that shows whatever the lighting
+# Faces are drawn unlit (Coin lights only the diffuse colour per face, so any lighting mixes the
+# first face's emissive colour into every face) with a fixed shade baked in per face: colours stay
+# true, and a deck still reads apart from the web below it.
+LIGHT = np.array([0.35, 0.55, 0.76])  # world direction of the baked light
+SHADE = (0.72, 0.28)  # shade = a + b * |normal . LIGHT|
 
 
 def make_result(doc, name="ShipMeshResult"):
@@ -70,6 +74,19 @@ def _hsv_to_rgb(h, s, v):
     table = np.stack([np.stack(c, axis=-1) for c in
                       ((v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q))])
     return table[i, np.arange(len(h))]
+
+
+def face_shade(shell):
+    """(Q+T,) brightness of each face under the fixed LIGHT, from its normal (either side)."""
+    n = shell.nodes
+    q, t = shell.quads, shell.triangles
+    normals = np.concatenate([
+        np.cross(n[q[:, 2]] - n[q[:, 0]], n[q[:, 3]] - n[q[:, 1]]),
+        np.cross(n[t[:, 1]] - n[t[:, 0]], n[t[:, 2]] - n[t[:, 0]]),
+    ])
+    length = np.linalg.norm(normals, axis=1)
+    cos = np.abs(normals @ (LIGHT / np.linalg.norm(LIGHT))) / np.where(length > 0, length, 1.0)
+    return SHADE[0] + SHADE[1] * cos
 
 
 def eta_colors(eta):
@@ -142,6 +159,7 @@ class ViewProviderShipMeshResult:
         self.ViewObject = vobj
         self.Object = vobj.Object
         self.face_rgb = np.zeros((0, 3))
+        self.face_shade = np.zeros(0)
         self.root = coin.SoSeparator()
         hints = coin.SoShapeHints()
         hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
@@ -159,9 +177,11 @@ class ViewProviderShipMeshResult:
         offset.units = 1.0
         binding = coin.SoMaterialBinding()
         binding.value = coin.SoMaterialBinding.PER_FACE
+        unlit = coin.SoLightModel()
+        unlit.model = coin.SoLightModel.BASE_COLOR
         self.material = coin.SoMaterial()
         self.faces = coin.SoIndexedFaceSet()
-        for node in (offset, binding, self.material, self.faces):
+        for node in (offset, unlit, binding, self.material, self.faces):
             faces.addChild(node)
         self.root.addChild(faces)
 
@@ -220,6 +240,7 @@ class ViewProviderShipMeshResult:
                 QtCore.QTimer.singleShot(50, self._retry)
             return
         self._retries = 0
+        self.face_shade = face_shade(shell)
         flags = app_result.classes(obj)
         self.coords.point.setValues(0, len(shell.nodes), shell.nodes.astype(np.float32))
         faces = _index_list(shell.quads) + _index_list(shell.triangles)
@@ -254,12 +275,9 @@ class ViewProviderShipMeshResult:
         flags = app_result.classes(obj)
         self.face_rgb = face_colors(shell, flags, str(vobj.ColorMode), colors,
                                     bool(vobj.HighlightDegenerate))
-        rgb = self.face_rgb.astype(np.float32)
+        shaded = (self.face_rgb * self.face_shade[:, None]).astype(np.float32)
         self.material.diffuseColor.setNum(0)
-        self.material.diffuseColor.setValues(0, len(rgb), rgb)
-        glow = (rgb * EMISSIVE).astype(np.float32)  # the colour, not the light angle, reads
-        self.material.emissiveColor.setNum(0)
-        self.material.emissiveColor.setValues(0, len(glow), glow)
+        self.material.diffuseColor.setValues(0, len(shaded), shaded)
 
     def focus(self, element_indices, reveal=None):
         """Outline the given elements (the chosen defect) in orange; empty clears it.
