@@ -138,6 +138,14 @@ def is_result(obj):
     return getattr(obj, "ShipMeshType", None) == TYPE
 
 
+def is_alive(obj):
+    """True while ``obj`` is in its document (not deleted, not undone, document open)."""
+    try:
+        return obj is not None and obj.Document.getObject(obj.Name) is obj
+    except (ReferenceError, RuntimeError, AttributeError):
+        return False
+
+
 def find_results(doc):
     return [o for o in doc.Objects if is_result(o)]
 

@@ -131,7 +131,7 @@ class NextDefect(Command):
         from . import task_mesh
 
         panel = task_mesh.active_panel()
-        if panel is not None and panel.result is not None:
+        if panel is not None and app_result.is_alive(panel.result):
             panel.next_defect()
             return
         obj = selected_result()

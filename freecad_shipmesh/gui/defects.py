@@ -33,11 +33,8 @@ def current_result(doc=None):
     if doc is None:
         return None
     for obj in _last:
-        try:
-            if obj.Document is doc and doc.getObject(obj.Name) is obj:
-                return obj
-        except (ReferenceError, RuntimeError):  # deleted meanwhile
-            pass
+        if app_result.is_alive(obj) and obj.Document is doc:
+            return obj
     found = app_result.find_results(doc)
     return found[-1] if found else None
 

@@ -307,8 +307,7 @@ class TaskMeshPanel:
         if self.run is not None and self.run.running():
             self.cancel()
         self._cleanup()
-        if self.result is not None and _alive(self.doc) and self.doc.getObject(
-                self.result.Name) is self.result:
+        if app_result.is_alive(self.result):
             gui_defects.clear(self.result)  # the whole mesh again, nothing cut away
         if self in _panel:
             _panel.clear()
@@ -489,7 +488,7 @@ class TaskMeshPanel:
     def _target(self):
         """The result to replace: the one the panel was opened on, else one with the same
         sources, else None (a new one)."""
-        if self.target is not None and self.doc.getObject(self.target.Name) is self.target:
+        if app_result.is_alive(self.target):
             return self.target
         wanted = {o.Name for o in self.sources}
         for obj in app_result.find_results(self.doc):
@@ -543,7 +542,7 @@ class TaskMeshPanel:
 
     def _defect_chosen(self):
         rows = {i.row() for i in self.form.tw_defects.selectedItems()}
-        if rows and self.result is not None:
+        if rows and app_result.is_alive(self.result):
             defect = gui_defects.show(self.result, min(rows))
             if defect is not None:
                 self.form.l_stage.setText("Defect {}: {}".format(min(rows) + 1,
@@ -554,7 +553,7 @@ class TaskMeshPanel:
         self.form.tw_defects.selectRow(row)
 
     def next_defect(self):
-        if self.result is None:
+        if not app_result.is_alive(self.result):
             return None
         index = gui_defects.next_index(self.result)
         if index is not None:

@@ -45,6 +45,17 @@ def _index_list(connectivity):
     return rows.ravel().tolist()
 
 
+def _set(field, values):
+    """field.setValues from a numpy array in one call (a list where this pivy takes no array)."""
+    field.setNum(0)
+    if len(values) == 0:
+        return
+    try:
+        field.setValues(0, len(values), values)
+    except TypeError:
+        field.setValues(0, len(values), np.asarray(values).tolist())
+
+
 def unique_edges(shell):
     """(E, 2) unique element edges of the shell elements, each once."""
     parts = [np.stack([q, np.roll(q, -1, axis=1)], axis=2).reshape(-1, 2)
@@ -242,16 +253,16 @@ class ViewProviderShipMeshResult:
         self._retries = 0
         self.face_shade = face_shade(shell)
         flags = app_result.classes(obj)
-        self.coords.point.setValues(0, len(shell.nodes), shell.nodes.astype(np.float32))
+        _set(self.coords.point, shell.nodes.astype(np.float32))
         faces = _index_list(shell.quads) + _index_list(shell.triangles)
-        self.faces.coordIndex.setValues(0, len(faces), faces)
+        _set(self.faces.coordIndex, faces)
         edges = _index_list(unique_edges(shell))
-        self.edges.coordIndex.setValues(0, len(edges), edges)
+        _set(self.edges.coordIndex, edges)
         self.edge_lod.screenArea.setValue(EDGE_MIN_PIXELS * shell.n_shells)
         beams = _index_list(shell.beams)
-        self.beams.coordIndex.setValues(0, len(beams), beams)
+        _set(self.beams.coordIndex, beams)
         degenerate = _index_list(element_edges(shell, np.flatnonzero(flags.degenerate)))
-        self.degenerate_lines.coordIndex.setValues(0, len(degenerate), degenerate)
+        _set(self.degenerate_lines.coordIndex, degenerate)
         self.recolor()
 
     def _retry(self):
@@ -276,8 +287,7 @@ class ViewProviderShipMeshResult:
         self.face_rgb = face_colors(shell, flags, str(vobj.ColorMode), colors,
                                     bool(vobj.HighlightDegenerate))
         shaded = (self.face_rgb * self.face_shade[:, None]).astype(np.float32)
-        self.material.diffuseColor.setNum(0)
-        self.material.diffuseColor.setValues(0, len(shaded), shaded)
+        _set(self.material.diffuseColor, shaded)
 
     def focus(self, element_indices, reveal=None):
         """Outline the given elements (the chosen defect) in orange; empty clears it.
@@ -287,12 +297,12 @@ class ViewProviderShipMeshResult:
         covered by a deck above it. It lasts until the next focus.
         """
         shell = app_result.mesh(self.Object)
-        self.focus_lines.coordIndex.setNum(0)
+        _set(self.focus_lines.coordIndex, [])
         self.clip.on = False
         if shell is None or element_indices is None or len(element_indices) == 0:
             return
         lines = _index_list(element_edges(shell, element_indices))
-        self.focus_lines.coordIndex.setValues(0, len(lines), lines)
+        _set(self.focus_lines.coordIndex, lines)
         if reveal is not None:
             point, direction = (coin.SbVec3f(*[float(v) for v in x]) for x in reveal)
             self.clip.plane = coin.SbPlane(direction, point)

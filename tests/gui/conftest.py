@@ -24,11 +24,11 @@ SCREENSHOTS = ROOT / "build" / "screenshots"
 
 def process_events(seconds=0.0):
     """Let Qt run (worker output, redraws) for about ``seconds``."""
-    from PySide import QtGui
+    from freecad_shipmesh.gui.qt import QtWidgets
 
     end = time.monotonic() + seconds
     while True:
-        QtGui.QApplication.processEvents()
+        QtWidgets.QApplication.processEvents()
         if time.monotonic() >= end:
             return
         time.sleep(0.01)
@@ -36,11 +36,11 @@ def process_events(seconds=0.0):
 
 def wait_for(predicate, timeout, step=0.02):
     """Process events until predicate() is true; returns its last value."""
-    from PySide import QtGui
+    from freecad_shipmesh.gui.qt import QtWidgets
 
     end = time.monotonic() + timeout
     while True:
-        QtGui.QApplication.processEvents()
+        QtWidgets.QApplication.processEvents()
         value = predicate()
         if value or time.monotonic() > end:
             return value
@@ -52,18 +52,19 @@ def window_screenshot(name, panel_width=460):
 
     QWidget.grab() leaves an OpenGL view blank, so the view's own saveImage is painted into its
     place. The combo view is widened first, so the task panel shows whole."""
-    from PySide import QtCore
-    from PySide import QtGui
+    from freecad_shipmesh.gui.qt import QtCore
+    from freecad_shipmesh.gui.qt import QtGui
+    from freecad_shipmesh.gui.qt import QtWidgets
 
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     mw = FreeCADGui.getMainWindow()
-    docks = [d for d in mw.findChildren(QtGui.QDockWidget) if d.isVisible()
+    docks = [d for d in mw.findChildren(QtWidgets.QDockWidget) if d.isVisible()
              and d.objectName() in ("Combo View", "Tasks", "Task panel")]
     if docks and hasattr(mw, "resizeDocks"):
         mw.resizeDocks(docks[:1], [panel_width], QtCore.Qt.Horizontal)
     process_events(0.3)
     shot = mw.grab()
-    viewports = [w for w in mw.findChildren(QtGui.QWidget)
+    viewports = [w for w in mw.findChildren(QtWidgets.QWidget)
                  if w.isVisible() and w.metaObject().className() in (
                      "QtGLWidget", "QuarterWidget", "SIM::Coin3D::Quarter::QuarterWidget",
                      "Gui::View3DInventorViewer")]
@@ -130,7 +131,7 @@ def screenshot(name, width=1200, height=800, fit=True):
 
 def image_stats(path, step=5):
     """(distinct colours, share of non-white pixels) of a sample of the image's pixels."""
-    from PySide import QtGui
+    from freecad_shipmesh.gui.qt import QtGui
 
     image = QtGui.QImage(str(path))
     assert not image.isNull(), path

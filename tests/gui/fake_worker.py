@@ -4,11 +4,13 @@
 Usage: fake_worker.py MODE mesh INPUT -o OUTDIR --progress-format json [...]
 MODE: crash (segfaults after a progress line), hang (never ends; starts a helper process too,
 whose pid goes to $SHIPMESH_FAKE_PIDFILE), slow (progress every 0.1 s for a minute), badinput
-(exit 2 with a message naming a plate).
+(exit 2 with a message naming a plate), ok (copies the run folder $SHIPMESH_FAKE_RUN to OUTDIR:
+a success in no time).
 """
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -40,6 +42,10 @@ def main():
             progress("mesh", 0.3 + 0.001 * i, "step {}".format(i))
             print("gmsh-like output line {}".format(i), flush=True)
             time.sleep(0.1)
+    elif mode == "ok":
+        outdir = sys.argv[sys.argv.index("-o") + 1]
+        shutil.copytree(os.environ["SHIPMESH_FAKE_RUN"], outdir)
+        progress("done", 1.0, "copied " + os.environ["SHIPMESH_FAKE_RUN"])
     elif mode == "badinput":
         sys.stderr.write("shipmesh: bad input: plate 'P7': corner 12 does not exist\n")
         return 2

@@ -10,7 +10,6 @@ import traceback
 import FreeCAD
 import FreeCADGui
 from PySide import QtCore
-from PySide import QtGui
 
 
 def _run_pytest():
@@ -50,7 +49,7 @@ def _quit(code):
         FreeCAD.closeDocument(name)
     # FreeCAD's own shutdown may ask or hang under Xvfb; the result is written, so leave hard.
     QtCore.QTimer.singleShot(200, lambda: os._exit(code))
-    QtGui.QApplication.instance().quit()
+    QtCore.QCoreApplication.instance().quit()
 
 
 def _main():

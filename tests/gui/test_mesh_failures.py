@@ -155,7 +155,7 @@ def test_nothing_meshable_names_the_object(new_doc, clean_env):
 
 def test_close_button_kills_a_running_worker(sample_doc, monkeypatch):
     """The task dialog's own Close button: the worker dies, the dialog closes, nothing changes."""
-    from PySide import QtGui
+    from freecad_shipmesh.gui.qt import QtWidgets
 
     _fake(monkeypatch, "slow")
     before = document_fingerprint(sample_doc)
@@ -163,11 +163,38 @@ def test_close_button_kills_a_running_worker(sample_doc, monkeypatch):
     assert panel.start()
     assert wait_for(lambda: panel.form.progress.value() > 0, 30)
     pid = panel.run.pid or panel.run._process_id()
-    boxes = [b for b in FreeCADGui.getMainWindow().findChildren(QtGui.QDialogButtonBox)
-             if b.isVisible() and b.button(QtGui.QDialogButtonBox.Close) is not None]
+    boxes = [b for b in FreeCADGui.getMainWindow().findChildren(QtWidgets.QDialogButtonBox)
+             if b.isVisible() and b.button(QtWidgets.QDialogButtonBox.Close) is not None]
     assert boxes, "no Close button in the task view"
-    boxes[0].button(QtGui.QDialogButtonBox.Close).click()
+    boxes[0].button(QtWidgets.QDialogButtonBox.Close).click()
     assert wait_for(lambda: not FreeCADGui.Control.activeDialog(), 2)
     assert task_mesh.active_panel() is None
     assert process_gone(pid)
     _assert_unchanged_and_alive(sample_doc, before)
+
+
+def test_meshing_again_replaces_the_result_in_one_undo_step(sample_doc, monkeypatch, tmp_path):
+    """Two runs on the same sources: one result object, updated; one undo per run."""
+    from conftest import synthetic_run
+
+    _fake(monkeypatch, "ok")
+    first, _ = synthetic_run(tmp_path / "first", nx=6, ny=4)
+    second, _ = synthetic_run(tmp_path / "second", nx=9, ny=5)
+    panel = open_panel_by_command()
+    try:
+        monkeypatch.setenv("SHIPMESH_FAKE_RUN", str(tmp_path / "first"))
+        assert run_to_end(panel, 30) == "ok", panel.message
+        obj = panel.result
+        assert obj.Elements == first.n_shells
+        monkeypatch.setenv("SHIPMESH_FAKE_RUN", str(tmp_path / "second"))
+        assert run_to_end(panel, 30) == "ok", panel.message
+        assert panel.result is obj and app_result.find_results(sample_doc) == [obj]
+        assert obj.Elements == second.n_shells
+        assert len(obj.ViewObject.Proxy.face_rgb) == second.n_shells
+        sample_doc.undo()
+        assert obj.Elements == first.n_shells  # the first run's result again
+        assert len(app_result.mesh(obj).quads) == len(first.quads)
+        sample_doc.undo()
+        assert not app_result.find_results(sample_doc)
+    finally:
+        close_panel(panel)

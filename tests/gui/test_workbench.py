@@ -4,13 +4,14 @@ import os
 
 import FreeCAD
 import FreeCADGui
-from PySide import QtGui
 
 from conftest import assert_not_blank
 from conftest import process_events
 from conftest import screenshot
 from freecad_shipmesh.gui import commands
 from freecad_shipmesh.gui import resources
+from freecad_shipmesh.gui.qt import QtGui
+from freecad_shipmesh.gui.qt import QtWidgets
 
 COMMAND_NAMES = [cls.name for cls in commands.COMMANDS]
 
@@ -38,10 +39,10 @@ def _actions(widget):
 
 def test_toolbar_and_menu_hold_the_commands(workbench):
     mw = FreeCADGui.getMainWindow()
-    bars = [t for t in mw.findChildren(QtGui.QToolBar) if t.objectName() == "ShipMesh"]
+    bars = [t for t in mw.findChildren(QtWidgets.QToolBar) if t.objectName() == "ShipMesh"]
     assert bars, "no ShipMesh toolbar"
     in_bar = _actions(bars[0])
-    menus = [m for m in mw.menuBar().findChildren(QtGui.QMenu) if m.title() == "&ShipMesh"]
+    menus = [m for m in mw.menuBar().findChildren(QtWidgets.QMenu) if m.title() == "&ShipMesh"]
     assert menus, "no ShipMesh menu"
     in_menu = _actions(menus[0])
     for name in commands.TOOLBAR:
