@@ -25,6 +25,9 @@ from . import shapes  # noqa: E402
 
 CONFLICT_FRACTION = 0.25  # a strip line closer than this many strip widths to an opening is cut
 MERGE_FRACTION = 0.5  # virtual stiffeners closer than this many strip widths are merged
+ALIGN_GAP_FRACTION = 0.3  # T-junctions closer than this many min sizes count as aligned
+ALIGN_ANGLE_TOLERANCE = 25.0  # degrees off 90 a face's corner may be to be aligned
+MAX_ALIGN_ROUNDS = 4
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 
 
@@ -248,18 +251,34 @@ def refine(dictionary, options=None, progress=None):
     rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in rod_ids]
     point_ids = list(dictionary.response_points)
     vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in point_ids]
-    inputs = faces + [e for _, _, e in lines] + rods + vertices + [f for _, f in holes]
     if not faces:
         raise DictionaryError("nothing to mesh: the dictionary has no plates")
+    min_size, max_size = sizing(dictionary, webs, options)
     say(0.25, "fusing {} plates, {} split lines, {} rods, {} response points (tolerance {} mm)"
         .format(len(faces), len(lines), len(rods), len(vertices), tol))
     t_fuse = time.perf_counter()
-    try:
-        result, pieces = inputs[0].generalFuse(inputs[1:], tol)
-    except Part.OCCError as exc:
-        raise DictionaryError("the general fuse failed: {}".format(exc)) from None
+    align_rounds = 0
+    while True:
+        inputs = faces + [e for _, _, e in lines] + rods + vertices + [f for _, f in holes]
+        try:
+            result, pieces = inputs[0].generalFuse(inputs[1:], tol)
+        except Part.OCCError as exc:
+            raise DictionaryError("the general fuse failed: {}".format(exc)) from None
+        pieces = [p if p else [shape] for p, shape in zip(pieces, inputs)]  # untouched: itself
+        if not options.align_junctions or align_rounds >= MAX_ALIGN_ROUNDS:
+            break
+        first_hole = len(faces) + len(lines) + len(rods) + len(vertices)
+        hole_keys = {_key(f) for k in range(len(holes)) for piece in pieces[first_hole + k]
+                     for f in piece.Faces}
+        new = junction_lines([f for f in result.Faces if _key(f) not in hole_keys],
+                             ALIGN_GAP_FRACTION * min_size)
+        if not new:
+            break
+        lines += [(None, "align", edge) for edge in new]
+        align_rounds += 1
+        say(0.3 + 0.1 * align_rounds, "round {}: {} lines align T-junctions across "
+            "rectangular faces".format(align_rounds, len(new)))
     t_fuse = time.perf_counter() - t_fuse
-    pieces = [p if p else [shape] for p, shape in zip(pieces, inputs)]  # untouched: itself
     say(0.8, "fused in {:.2f} s".format(t_fuse))
     n_f, n_l, n_r = len(faces), len(lines), len(rods)
     face_owner = {}
@@ -319,7 +338,6 @@ def refine(dictionary, options=None, progress=None):
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
     repairs = _repairs(dictionary, rod_ids, result, result_faces, tol)
-    min_size, max_size = sizing(dictionary, webs, options)
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -329,6 +347,8 @@ def refine(dictionary, options=None, progress=None):
         "webs_split": len(webs),
         "strip_lines": sum(1 for _, role, _ in lines if role == "strip"),
         "virtual_stiffeners": sum(1 for _, role, _ in lines if role == "virtual"),
+        "alignment_lines": sum(1 for _, role, _ in lines if role == "align"),
+        "alignment_rounds": align_rounds,
         "strips_replaced": sorted(replaced),
         "opening_regions_removed": len(in_opening),
         "overlaps": _report_overlaps(face_plates, result_faces),
@@ -369,6 +389,61 @@ def _normal(dictionary, plate):
     _, ex, ey = dictionary.plate_frame(plate)
     n = np.cross(ex, ey)
     return n / np.linalg.norm(n)
+
+
+def _rectangle_sides(face):
+    """The 4 sides of a planar face bounded by straight edges meeting near 90 degrees at 4
+    corners, each side as the list of its vertex positions from corner to corner; else None."""
+    if len(face.Wires) != 1 or not isinstance(face.Surface, Part.Plane):
+        return None
+    wire = face.OuterWire
+    if any(not isinstance(e.Curve, (Part.Line, Part.LineSegment)) for e in wire.Edges):
+        return None
+    points = np.array([tuple(v.Point) for v in wire.OrderedVertexes])
+    n = len(points)
+    if n < 4:
+        return None
+    prev = np.roll(points, 1, axis=0) - points
+    nxt = np.roll(points, -1, axis=0) - points
+    cos = np.sum(prev * nxt, axis=1) / (np.linalg.norm(prev, axis=1)
+                                       * np.linalg.norm(nxt, axis=1))
+    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    corners = np.flatnonzero(angles < 170.0)
+    if len(corners) != 4 or np.max(np.abs(angles[corners] - 90.0)) > ALIGN_ANGLE_TOLERANCE:
+        return None
+    sides = []
+    for k in range(4):
+        i0, i1 = corners[k], corners[(k + 1) % 4]
+        sides.append(points[[(i0 + j) % n for j in range((i1 - i0) % n + 1)]])
+    return sides
+
+
+def junction_lines(faces, min_gap):
+    """Lines across rectangular faces from each T-junction on a side to the matching place on
+    the opposite side, where that side has no vertex near it. They make opposite sides share
+    node positions, so mapped grids need no shear (applied in rounds: a new vertex is a new
+    T-junction for the face beyond)."""
+    lines = []
+    for face in faces:
+        sides = _rectangle_sides(face)
+        if sides is None:
+            continue
+        for k in range(4):
+            a, b = sides[k], sides[(k + 2) % 4]
+            la = np.linalg.norm(a[-1] - a[0])
+            lb = np.linalg.norm(b[-1] - b[0])
+            if la == 0.0 or lb == 0.0:
+                continue
+            at = np.linalg.norm(a[1:-1] - a[0], axis=1) / la
+            bt = np.linalg.norm(b[1:-1] - b[-1], axis=1) / lb
+            for p, t in zip(a[1:-1], at):
+                if t * lb < min_gap or (1.0 - t) * lb < min_gap:
+                    continue
+                if len(bt) and np.min(np.abs(bt - t)) * lb < min_gap:
+                    continue
+                q = b[-1] + t * (b[0] - b[-1])
+                lines.append(Part.LineSegment(_vec(p), _vec(q)).toShape())
+    return lines
 
 
 def _near(box, xyz, reach):

@@ -14,6 +14,8 @@ class MeshOptions:
     web_strips: int = 4  # strips a web is split into along its length (DOMAIN.md: 4)
     web_ratio: float = 4.0  # long/short side above which a plate without a kind is a web
     virtual_stiffeners: bool = True  # lines across a web beside each opening
+    align_junctions: bool = False  # split rectangles so opposite sides share T-junctions
+    # (measured worse on G1/G2/W1: the split lines propagate 50 mm flange offsets everywhere)
     # Sizing (mm); None: derived from the web heights as DOMAIN.md says
     min_size: float = None
     max_size: float = None

@@ -175,3 +175,18 @@ def test_reference_every_intersection_rod_end_and_response_point_is_a_vertex(ref
                            if pid not in r.report["strips_replaced"]])
     overlap = sum(o["area"] for o in r.report["overlaps"])
     assert sum(r.face_areas) == pytest.approx(union.Area - overlap, rel=1e-6)
+
+
+def test_junction_alignment_splits_a_rectangle_at_the_t_junction_opposite():
+    pts = {"a": (0, 0, 0), "b": (1000, 0, 0), "c": (1000, 500, 0), "d": (0, 500, 0),
+           "e": (0, 1000, 0), "f": (400, 1000, 0), "g": (400, 500, 0), "h": (1000, 1000, 0)}
+    plates = [dm.Plate("A", ["a", "b", "c", "d"], thickness=10.0),
+              dm.Plate("B1", ["d", "g", "f", "e"], thickness=10.0),
+              dm.Plate("B2", ["g", "c", "h", "f"], thickness=10.0)]
+    plain = refine.refine(make(pts, plates), MeshOptions(web_strips=1))
+    assert plain.face_plate.count("A") == 1
+    aligned = refine.refine(make(pts, plates), MeshOptions(web_strips=1, align_junctions=True))
+    assert aligned.face_plate.count("A") == 2
+    assert aligned.report["alignment_lines"] == 1
+    assert has_vertex(compound(aligned), (400, 0, 0))
+    assert sum(aligned.face_areas) == pytest.approx(1000 * 1000)
