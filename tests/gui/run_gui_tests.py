@@ -37,6 +37,8 @@ def main(argv=None):
     parser.add_argument("--freecad", default=shutil.which("freecad") or "freecad")
     parser.add_argument("--layout", choices=("link", "copy"), default="link",
                         help="how the workbench sits in the Mod folder (default %(default)s)")
+    parser.add_argument("--keep", action="store_true",
+                        help="keep the run's folder (FreeCAD's own output: freecad.log)")
     args, pytest_args = parser.parse_known_args(argv)
     if not shutil.which("xvfb-run"):
         print("run_gui_tests: xvfb-run not found (apt-get install xvfb xauth)")
@@ -83,7 +85,10 @@ def main(argv=None):
     lines = log.read_text(errors="replace").splitlines() if log.exists() else []
     summary = next((line for line in reversed(lines) if SUMMARY.match(line.strip())), None)
     print(summary or "run_gui_tests: pytest exit code {}".format(data.get("exit")))
-    shutil.rmtree(work, ignore_errors=True)
+    if args.keep:
+        print("run_gui_tests: FreeCAD's output is in {}".format(output))
+    else:
+        shutil.rmtree(work, ignore_errors=True)
     return int(data.get("exit", 1))
 
 

@@ -90,13 +90,19 @@ def run_to_end(panel, timeout=RUN_TIMEOUT):
     return panel.outcome
 
 
-def headless_report(doc, workdir):
-    """report.json of bin/shipmesh on the same input the panel writes."""
-    source = os.path.join(workdir, "input.json")
-    task_mesh.export_input([doc], source, [])
+def start_headless(source, workdir):
+    """bin/shipmesh on an input file exported as the panel does, started now (alongside the
+    panel's worker, so both read the same code even while the working tree changes)."""
     out = os.path.join(workdir, "headless")
-    subprocess.run([task_mesh.python_executable(), str(CLI), "mesh", source, "-o", out],
-                   check=True, capture_output=True, timeout=RUN_TIMEOUT)
+    proc = subprocess.Popen([task_mesh.python_executable(), str(CLI), "mesh", source, "-o", out],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return proc, out
+
+
+def headless_report(started):
+    proc, out = started
+    _, err = proc.communicate(timeout=RUN_TIMEOUT)
+    assert proc.returncode == 0, err.decode(errors="replace")[-2000:]
     with open(os.path.join(out, "report.json")) as handle:
         return json.load(handle)
 
@@ -113,18 +119,25 @@ def meshed(workbench, tmp_path_factory):
         pytest.skip("bin/shipmesh is not there yet")
     doc = build_sample_document(FreeCAD.newDocument("ShipMeshSample"))
     before = document_fingerprint(doc)
+    workdir = tmp_path_factory.mktemp("headless")
+    source = str(workdir / "input.json")
+    task_mesh.export_input([doc], source, [])  # what the panel hands its worker
     panel = open_panel_by_command()
     assert panel.whole_document
     progress_seen = []
     panel.form.progress.valueChanged.connect(progress_seen.append)
+    headless = start_headless(source, str(workdir))
     started = time.monotonic()
     outcome = run_to_end(panel)
     elapsed = time.monotonic() - started
     assert outcome == "ok", panel.message
-    workdir = tmp_path_factory.mktemp("headless")
+    again = str(workdir / "again.json")
+    task_mesh.export_input([doc], again, [])
+    with open(source) as first, open(again) as second:
+        assert first.read() == second.read(), "meshing changed what the document exports"
     meshed_state = {"doc": doc, "panel": panel, "result": panel.result, "before": before,
                     "progress": progress_seen, "elapsed": elapsed,
-                    "report": headless_report(doc, str(workdir)), "workdir": workdir}
+                    "report": headless_report(headless), "workdir": workdir}
     yield meshed_state
     close_panel(panel)
     if task_mesh._alive(meshed_state["doc"]):
