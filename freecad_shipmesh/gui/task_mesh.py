@@ -107,13 +107,30 @@ def _selection_sources(doc):
     return out
 
 
+def _has_shape(obj):
+    return obj.isDerivedFrom("Part::Feature") or (
+        "Shape" in obj.PropertiesList and not app_result.is_result(obj))
+
+
+def _shape_objects(objects):
+    """The objects with a shape among ``objects``, groups opened (recursively): the result's
+    Sources, whose changes make it out of date."""
+    out = []
+    for obj in objects:
+        if _has_shape(obj):
+            found = [obj]
+        elif isinstance(getattr(obj, "Group", None), list):
+            found = _shape_objects(obj.Group)
+        else:
+            found = []
+        out += [o for o in found if o not in out]
+    return out
+
+
 def _document_sources(doc):
     """Objects with a shape that no other shape consumes: what meshing the whole document reads."""
-    def has_shape(o):
-        return o.isDerivedFrom("Part::Feature")
-
     return [o for o in doc.Objects
-            if has_shape(o) and not any(has_shape(p) for p in o.InList)]
+            if _has_shape(o) and not any(_has_shape(p) for p in o.InList)]
 
 
 def export_input(objects, path, warnings):
@@ -400,7 +417,8 @@ class TaskMeshPanel:
         self.form.progress.setValue(0)
         self.form.l_stage.setText("Preparing the input")
         self.show_message("")
-        self.sources = self.objects or _document_sources(self.doc)
+        self.sources = (_shape_objects(self.objects) if self.objects
+                        else _document_sources(self.doc))
         self.workdir = tempfile.mkdtemp(prefix="shipmesh-")
         input_path = os.path.join(self.workdir, "input.json")
         outdir = os.path.join(self.workdir, "out")
@@ -408,7 +426,7 @@ class TaskMeshPanel:
         from ..core.dictionary import DictionaryError
 
         try:
-            export_input([self.doc] if self.whole_document else self.sources, input_path,
+            export_input([self.doc] if self.whole_document else self.objects, input_path,
                          warnings)
         except (DictionaryError, OSError) as exc:
             for w in warnings:

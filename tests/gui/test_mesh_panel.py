@@ -1,8 +1,9 @@
-"""Mesh for class when things go wrong: cancel, a crashing or hanging mesher, bad input,
-nothing to mesh. Each must leave FreeCAD running and the document unchanged, and say why.
+"""The Mesh for class panel with stand-in workers: cancel, a crashing or hanging mesher, bad
+input, nothing to mesh (each must leave FreeCAD running and the document unchanged, and say why),
+re-meshing, the selection as input.
 
-The misbehaving workers are tests/gui/fake_worker.py, run through task_mesh's documented
-SHIPMESH_WORKER_COMMAND hook.
+The stand-ins are tests/gui/fake_worker.py, run through task_mesh's documented
+SHIPMESH_WORKER_COMMAND hook; test_mesh_for_class.py runs the real mesher.
 """
 
 import pathlib
@@ -196,5 +197,32 @@ def test_meshing_again_replaces_the_result_in_one_undo_step(sample_doc, monkeypa
         assert len(app_result.mesh(obj).quads) == len(first.quads)
         sample_doc.undo()
         assert not app_result.find_results(sample_doc)
+    finally:
+        close_panel(panel)
+
+
+def test_a_selected_group_meshes_its_members(sample_doc, monkeypatch, tmp_path):
+    """The selection is the input; a group stands for its members, which become the Sources."""
+    from conftest import synthetic_run
+
+    _fake(monkeypatch, "ok")
+    synthetic_run(tmp_path / "run", nx=5, ny=4)
+    monkeypatch.setenv("SHIPMESH_FAKE_RUN", str(tmp_path / "run"))
+    group = sample_doc.getObject("Plates")
+    members = [o for o in group.Group if o.isDerivedFrom("Part::Feature")]
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(group)
+    panel = task_mesh.open_panel(sample_doc)
+    try:
+        assert not panel.whole_document and "Plates" in panel.form.l_input.text()
+        assert run_to_end(panel, 30) == "ok", panel.message
+        obj = panel.result
+        assert {o.Name for o in obj.Sources} == {o.Name for o in members}
+        assert all(not o.Visibility for o in members)
+        moved = FreeCAD.Placement(members[0].Placement)
+        moved.Base = moved.Base + FreeCAD.Vector(0, 0, 1)
+        members[0].Placement = moved
+        sample_doc.recompute()
+        assert obj.OutOfDate
     finally:
         close_panel(panel)
