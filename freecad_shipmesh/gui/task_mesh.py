@@ -425,9 +425,10 @@ class TaskMeshPanel:
         warnings = []
         from ..core.dictionary import DictionaryError
 
+        started = time.monotonic()
         try:
-            export_input([self.doc] if self.whole_document else self.objects, input_path,
-                         warnings)
+            dictionary = export_input([self.doc] if self.whole_document else self.objects,
+                                      input_path, warnings)
         except (DictionaryError, OSError) as exc:
             for w in warnings:
                 self.log("warning: {}".format(w))
@@ -435,6 +436,10 @@ class TaskMeshPanel:
             return False
         for w in warnings:
             self.log("warning: {}".format(w))
+        counts = dictionary.counts()
+        self.log("input: {plates} plates, {rods} rods, {response_points} response points, "
+                 "written in {seconds:.2f} s".format(seconds=time.monotonic() - started,
+                                                     **counts))
         self.options_used = self.options()
         args = worker_command() + ["mesh", input_path, "-o", outdir, "--progress-format",
                                    "json"] + option_arguments(self.options_used)
@@ -516,6 +521,7 @@ class TaskMeshPanel:
 
     def _load_result(self):
         """mesh.npz + report.json -> the result object, in one undoable transaction."""
+        started = time.monotonic()
         for name in ("mesh.npz", "report.json"):
             if not os.path.exists(os.path.join(self.outdir, name)):
                 raise OSError("{} is missing".format(name))
@@ -536,6 +542,7 @@ class TaskMeshPanel:
         self.result = obj
         self.target = obj
         self.fill_defects()
+        self.log("result loaded and drawn in {:.2f} s".format(time.monotonic() - started))
 
     # -- defects --------------------------------------------------------------------------------
     def fill_defects(self):

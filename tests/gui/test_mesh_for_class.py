@@ -24,6 +24,7 @@ from conftest import wait_for
 from conftest import window_screenshot
 from freecad_shipmesh.app import result as app_result
 from freecad_shipmesh.gui import preferences
+from freecad_shipmesh.gui.qt import QtCore
 from freecad_shipmesh.gui import task_mesh
 
 CLI = ROOT / "bin" / "shipmesh"
@@ -127,16 +128,21 @@ def meshed(workbench, tmp_path_factory):
     progress_seen = []
     panel.form.progress.valueChanged.connect(progress_seen.append)
     headless = start_headless(source, str(workdir))
+    ticks = []  # a 50 ms timer: while the worker runs, the event loop must keep turning
+    timer = QtCore.QTimer()
+    timer.timeout.connect(lambda: ticks.append((time.monotonic(), panel.is_running())))
+    timer.start(50)
     started = time.monotonic()
     outcome = run_to_end(panel)
     elapsed = time.monotonic() - started
+    timer.stop()
     assert outcome == "ok", panel.message
     again = str(workdir / "again.json")
     task_mesh.export_input([doc], again, [])
     with open(source) as first, open(again) as second:
         assert first.read() == second.read(), "meshing changed what the document exports"
     meshed_state = {"doc": doc, "panel": panel, "result": panel.result, "before": before,
-                    "progress": progress_seen, "elapsed": elapsed,
+                    "progress": progress_seen, "elapsed": elapsed, "ticks": ticks,
                     "report": headless_report(headless), "workdir": workdir}
     yield meshed_state
     close_panel(panel)
@@ -171,6 +177,16 @@ def test_progress_followed_the_real_stages(meshed):
     values = meshed["progress"]
     assert len(set(values)) >= 4 and values == sorted(values) and values[-1] == 100
     assert panel.form.te_log.toPlainText().count("\n") >= 5
+
+
+@needs_cli
+def test_the_gui_stays_responsive_while_the_mesher_runs(meshed):
+    during = [t for t, running in meshed["ticks"] if running]
+    assert len(during) >= 10, "the worker ran too briefly to tell"
+    gaps = [b - a for a, b in zip(during, during[1:])]
+    print("event loop while meshing: {} ticks, longest gap {:.3f} s over {:.1f} s".format(
+        len(during), max(gaps), during[-1] - during[0]))
+    assert max(gaps) < 0.5
 
 
 @needs_cli
