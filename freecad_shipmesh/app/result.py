@@ -294,13 +294,14 @@ def source_objects_for_plates(obj, plate_ids):
 def element_bound_box(obj, element_indices):
     """FreeCAD.BoundBox of the given shell elements (quads first numbering)."""
     shell = mesh(obj)
-    quads, tris = _corner_nodes(shell, element_indices)
+    quads, tris = element_corners(shell, element_indices)
     xyz = shell.nodes[np.concatenate([quads.ravel(), tris.ravel()])]
     lo, hi = xyz.min(axis=0), xyz.max(axis=0)
     return FreeCAD.BoundBox(*lo.tolist(), *hi.tolist())
 
 
-def _corner_nodes(shell, element_indices):
+def element_corners(shell, element_indices):
+    """(quads, triangles): the node indices of the given shell elements (quads-first numbering)."""
     idx = np.asarray(element_indices, dtype=np.int64)
     nq = len(shell.quads)
     return shell.quads[idx[idx < nq]], shell.triangles[idx[idx >= nq] - nq]
@@ -309,7 +310,7 @@ def _corner_nodes(shell, element_indices):
 def mean_normal(obj, element_indices):
     """Unit mean normal (area-weighted, sign-aligned) of the given elements, or None."""
     shell = mesh(obj)
-    quads, tris = _corner_nodes(shell, element_indices)
+    quads, tris = element_corners(shell, element_indices)
     n = shell.nodes
     parts = [np.cross(n[quads[:, 2]] - n[quads[:, 0]], n[quads[:, 3]] - n[quads[:, 1]]),
              np.cross(n[tris[:, 1]] - n[tris[:, 0]], n[tris[:, 2]] - n[tris[:, 0]])]

@@ -69,12 +69,8 @@ def unique_edges(shell):
 
 def element_edges(shell, indices):
     """(E, 2) edges of the given shell elements (quads-first numbering)."""
-    idx = np.asarray(indices, dtype=np.int64)
-    nq = len(shell.quads)
-    parts = []
-    for conn in (shell.quads[idx[idx < nq]], shell.triangles[idx[idx >= nq] - nq]):
-        if len(conn):
-            parts.append(np.stack([conn, np.roll(conn, -1, axis=1)], axis=2).reshape(-1, 2))
+    parts = [np.stack([conn, np.roll(conn, -1, axis=1)], axis=2).reshape(-1, 2)
+             for conn in app_result.element_corners(shell, indices) if len(conn)]
     return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
 
 
@@ -172,13 +168,9 @@ class ViewProviderShipMeshResult:
         self.face_rgb = np.zeros((0, 3))
         self.face_shade = np.zeros(0)
         self.root = coin.SoSeparator()
-        hints = coin.SoShapeHints()
-        hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
-        hints.shapeType = coin.SoShapeHints.UNKNOWN_SHAPE_TYPE  # two-sided lighting for shells
         self.coords = coin.SoCoordinate3()
         self.clip = coin.SoClipPlane()  # cuts away what hides the focused defect
         self.clip.on = False
-        self.root.addChild(hints)
         self.root.addChild(self.clip)
         self.root.addChild(self.coords)
 
@@ -309,7 +301,7 @@ class ViewProviderShipMeshResult:
             self.clip.on = True
 
     def count_faces(self, rgb, tol=1e-3):
-        """How many faces are drawn in colour ``rgb`` (tests and the defect summary use it)."""
+        """How many faces are drawn in colour ``rgb`` (before the baked shade)."""
         if len(self.face_rgb) == 0:
             return 0
         return int(np.count_nonzero(np.all(np.abs(self.face_rgb - np.asarray(rgb)) < tol,
