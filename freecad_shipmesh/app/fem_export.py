@@ -4,8 +4,9 @@
 core.exports: nodes 1..N, shells 1..S quads then triangles, beams S+1..S+B; a mesh group per
 plate, P_<id>, and per rod, R_<id>), an FEM Analysis with one ElementGeometry2D per distinct
 thickness, a steel MaterialSolid and a CalculiX (ccxtools) solver, and the geometry the FEM
-objects refer to: a Part compound with one planar face per plate, rebuilt from the plate's mesh
-boundary (outer loop and holes, collinear nodes dropped), and one of line edges per rod.
+objects refer to: a Part compound with one face per plate, rebuilt from the plate's mesh
+boundary (planar with its holes cut, or a warped 4-corner plate's bilinear patch; nodes along a
+straight side dropped), and one of line edges per rod.
 
 Why geometry: FreeCAD 0.20's CalculiX writer (femmesh/meshsetsgetter + meshtools) assigns several
 shell thicknesses only through References to shapes: ``get_femelement_sets`` takes the mesh
@@ -13,9 +14,11 @@ nodes lying on each referenced face (``FemMesh.getNodesByFace``, a geometric sea
 a mesh without a shape) and the elements whose nodes all lie there; mesh groups are read only for
 volumes, node sets of constraints and shell pressure. So the thickness that covers most elements
 gets an ElementGeometry2D without References ("all remaining elements"), every other one refers
-to its plates' faces. That search is FreeCAD's pure-Python, quadratic loop: fine on thousands of
-elements, slow on 100,000 with many thickness groups (then prefer core.exports' .inp, which
-carries every thickness as an element set).
+to its plates' faces. That search is FreeCAD's own, partly pure Python: its writer took 8 s on
+10,000 and 42 s on 40,000 shells with four referenced thicknesses (1.1 s on 100,000 with one);
+on large multi-thickness models prefer core.exports' .inp, which carries every thickness as an
+element set. ``make_analysis(verify=True)`` redoes the search to report misassigned elements
+(14 s on 100,000 shells with 52 referenced plates).
 
 What FreeCAD 0.20 cannot do, measured here: a shell-and-beam analysis. Its CalculiX check refuses
 "Beam sections and shell thicknesses in one analysis", and its mesh writer (writeABAQUS, highest
@@ -39,17 +42,22 @@ import time
 
 import numpy as np
 
-import FreeCAD
-import Fem
-import Part
+from ..freecad_path import ensure_freecad
 
-from ..core import exports
+ensure_freecad()
+
+import FreeCAD  # noqa: E402
+import Fem  # noqa: E402
+import Part  # noqa: E402
+
+from ..core import exports  # noqa: E402
 
 PLATES_OBJECT = "ShipMeshPlates"
 RODS_OBJECT = "ShipMeshRods"
-COLLINEAR_SINE = 1e-6  # boundary nodes where the outline turns less than this are dropped
-SHAPE_TOLERANCE = 1e-3  # mm: tolerance given to the rebuilt faces (mesh nodes lie within it)
-WARPED_TOLERANCE = 1e-4  # times the diagonal: tolerance of a warped plate's filled face
+SIMPLIFY_TOLERANCE = 0.1  # mm: boundary nodes this close to a straight side are dropped
+SHAPE_TOLERANCE = 1e-3  # mm: the least tolerance given to a rebuilt face
+WARP_LIMIT = 0.5  # mm: a plate whose nodes lie farther from their best-fit plane is warped
+WARPED_TOLERANCE = 1e-4  # times the plate size: tolerance of a warped plate's bilinear patch
 
 
 def _import_objects_fem():
@@ -175,14 +183,43 @@ def _chain(edges):
     return loops
 
 
-def _corners(points):
-    """Indices of the loop's points where the outline turns (collinear points dropped)."""
-    before = points - np.roll(points, 1, axis=0)
-    after = np.roll(points, -1, axis=0) - points
-    cross = np.linalg.norm(np.cross(before, after), axis=1)
-    scale = np.linalg.norm(before, axis=1) * np.linalg.norm(after, axis=1)
-    keep = (cross > COLLINEAR_SINE * scale) | (np.sum(before * after, axis=1) < 0.0)
-    return np.flatnonzero(keep)
+def _corners(points, tolerance):
+    """Indices of the closed loop's points kept by Douglas-Peucker: dropped points lie within
+    ``tolerance`` of the straight edge between kept ones; returns (indices, largest deviation)."""
+    n = len(points)
+    first = 0
+    last = int(np.argmax(np.linalg.norm(points - points[first], axis=1)))
+    keep = {first, last}
+    deviation = 0.0
+    stack = [(first, last), (last, first + n)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        inner = np.arange(a + 1, b) % n
+        p, q = points[a % n], points[b % n]
+        axis = q - p
+        length = np.linalg.norm(axis)
+        rel = points[inner] - p
+        if length > 0:
+            dist = np.linalg.norm(np.cross(rel, axis / length), axis=1)
+        else:
+            dist = np.linalg.norm(rel, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            split = a + 1 + k
+            keep.add(split % n)
+            stack.extend([(a, split), (split, b)])
+        else:
+            deviation = max(deviation, float(dist[k]))
+    return np.array(sorted(keep), dtype=np.int64), deviation
+
+
+def _plane(points):
+    """Centroid, unit normal of the best-fit plane, and the points' largest distance to it."""
+    centre = points.mean(axis=0)
+    normal = np.linalg.svd(points - centre, full_matrices=False)[2][2]
+    return centre, normal, float(np.abs((points - centre) @ normal).max())
 
 
 def _loop_area(points):
@@ -196,49 +233,78 @@ def _edge_key(p, q):
 
 
 def plate_faces(mesh):
-    """One Part.Face per plate index, rebuilt from its mesh boundary (planar with its holes cut,
-    or for a warped plate a filled surface on its outline), plus the mesh nodes along each face
-    edge (keyed by the edge's rounded end points), the plates that failed and the warped ones."""
+    """One Part.Face per plate index, rebuilt from its mesh boundary, plus the mesh nodes along
+    each face edge (keyed by the edge's rounded end points), the plates that failed and the
+    warped ones.
+
+    Outlines are simplified within SIMPLIFY_TOLERANCE (nodes of a straight side are dropped). A
+    plate whose nodes lie within WARP_LIMIT of their best-fit plane gets a planar face on that
+    plane, its holes cut (an insert plate filling an opening is another plate); a warped
+    4-corner plate gets the bilinear patch on its corners. Each face's tolerance covers its
+    nodes' distance to it, since FreeCAD finds a face's nodes within that tolerance."""
     faces, edge_nodes, failed, warped = {}, {}, [], []
+    elements = [(mesh.quads, mesh.quad_plate), (mesh.triangles, mesh.triangle_plate)]
     for plate, loops in plate_boundaries(mesh).items():
-        wires, areas = [], []
         try:
+            used = np.unique(np.concatenate([c[o == plate].ravel() for c, o in elements]))
+            centre, normal, out_of_plane = _plane(mesh.nodes[used])
+            size = float(np.ptp(mesh.nodes[used], axis=0).max())
+            planar = out_of_plane <= max(WARP_LIMIT, WARPED_TOLERANCE * size)
+            rings, areas, deviation = [], [], 0.0
             for loop in loops:
                 points = mesh.nodes[loop]
-                corners = _corners(points)
+                corners, dev = _corners(points, SIMPLIFY_TOLERANCE)
                 if len(corners) < 3:
                     continue
+                deviation = max(deviation, dev)
                 ring = np.append(corners, corners[0])
                 for a, b in zip(ring[:-1], ring[1:]):
                     run = loop[a:b + 1] if b > a else np.concatenate([loop[a:], loop[:b + 1]])
                     edge_nodes[_edge_key(points[a], points[b])] = run
-                vectors = [FreeCAD.Vector(*p) for p in points[ring].tolist()]
-                wires.append(Part.makePolygon(vectors))
-                areas.append(_loop_area(points[corners]))
-            if not wires:
+                vertices = points[corners]
+                if planar:
+                    vertices = vertices - np.outer((vertices - centre) @ normal, normal)
+                rings.append(vertices)
+                areas.append(_loop_area(vertices))
+            if not rings:
                 raise ValueError("no boundary loop")
             order = np.argsort(areas)[::-1]
-            tolerance = SHAPE_TOLERANCE
-            try:
-                outer = Part.Face(wires[order[0]])
-            except Part.OCCError:
-                # a warped plate: a surface filling the outline; its holes hold no nodes
-                outer = Part.makeFilledFace(wires[order[0]].Edges)
-                tolerance = max(SHAPE_TOLERANCE, WARPED_TOLERANCE * outer.BoundBox.DiagonalLength)
-                warped.append(plate)
-            else:
+            if planar:
+                wires = [_polygon(rings[i]) for i in order]
+                outer = Part.Face(wires[0])
                 if len(wires) > 1:
-                    # holes are cut: an insert plate filling an opening is another plate
-                    holes = [Part.Face(wires[i]) for i in order[1:]]
-                    outer = outer.cut(Part.makeCompound(holes))
-                    outer = outer.Faces[0] if outer.Faces else None
+                    outer = outer.cut(Part.makeCompound([Part.Face(w) for w in wires[1:]]))
+                    outer = outer.Faces[0] if len(outer.Faces) == 1 else None
+                tolerance = out_of_plane
+            else:
+                # holes of a warped plate hold no nodes: they are not cut
+                outer = _bilinear_face(rings[order[0]])
+                tolerance = WARPED_TOLERANCE * size
+                warped.append(plate)
             if outer is None or outer.isNull():
-                raise ValueError("empty face")
-            outer.fixTolerance(tolerance)
+                raise ValueError("no single face")
+            outer.fixTolerance(max(SHAPE_TOLERANCE, 1.5 * max(tolerance, deviation)))
             faces[plate] = outer
-        except (Part.OCCError, RuntimeError, ValueError, TypeError):
+        except (Part.OCCError, RuntimeError, ValueError, TypeError, np.linalg.LinAlgError):
             failed.append(plate)
     return faces, edge_nodes, failed, warped
+
+
+def _polygon(points):
+    vectors = [FreeCAD.Vector(*p) for p in points.tolist()]
+    return Part.makePolygon(vectors + vectors[:1])
+
+
+def _bilinear_face(corners):
+    """The bilinear patch on 4 corners (the exact surface of a warped plate); other outlines
+    that are not planar raise ValueError."""
+    if len(corners) != 4:
+        raise ValueError("a warped outline with {} corners".format(len(corners)))
+    p = [FreeCAD.Vector(*c) for c in np.asarray(corners, dtype=float).tolist()]
+    surface = Part.BSplineSurface()
+    surface.buildFromPolesMultsKnots([[p[0], p[3]], [p[1], p[2]]], [2, 2], [2, 2], [0.0, 1.0],
+                                     [0.0, 1.0], False, False, 1, 1)
+    return surface.toShape()
 
 
 def rod_lines(mesh):
@@ -373,32 +439,38 @@ def make_analysis(mesh, doc=None, dictionary=None, name="ShipMesh", beam_section
     analysis.addObject(mesh_object)
 
     # shell thicknesses: the largest group without References, the others by plate faces
-    shells = []
+    shells, shell_groups = [], []
     counts = np.bincount(model.shell_group, minlength=len(model.thickness_values))
     main = int(np.argmax(counts)) if counts.size else -1
+    has_shells = np.bincount(model.shell_plate, minlength=len(mesh.plate_ids)) > 0
     for k, thickness in enumerate(model.thickness_values):
         if not counts[k]:
             continue
-        obj = objects_fem.makeElementGeometry2D(doc, float(thickness),
-                                                "ShellThickness{}".format(k + 1))
-        obj.Label = "Shell thickness {:g} mm".format(thickness)
-        if k != main and counts.size > 1:
-            members = [mesh.plate_ids[i] for i in np.flatnonzero(model.plate_group == k)]
+        names = ()
+        if k != main:
+            members = [mesh.plate_ids[i]
+                       for i in np.flatnonzero((model.plate_group == k) & has_shells)]
             names = tuple(plate_face_names[p] for p in members if p in plate_face_names)
             missing = [p for p in members if p not in plate_face_names]
             if missing:
                 notes.append("plates {} ({:g} mm) have no face: FreeCAD gives them {:g} mm"
                              .format(exports._short_list(missing), thickness,
                                      model.thickness_values[main]))
-            if names:
-                obj.References = [(plates_object, names)]
+            if not names:
+                continue  # a second thickness without References would stop FreeCAD's check
+        obj = objects_fem.makeElementGeometry2D(doc, float(thickness),
+                                                "ShellThickness{}".format(k + 1))
+        obj.Label = "Shell thickness {:g} mm".format(thickness)
+        if names:
+            obj.References = [(plates_object, names)]
         analysis.addObject(obj)
         shells.append(obj)
+        shell_groups.append(k)
 
     check = None
     if verify and len(shells) > 1:
         tick = time.perf_counter()
-        referenced = [k for k in range(len(model.thickness_values)) if counts[k] and k != main]
+        referenced = [k for k, obj in zip(shell_groups, shells) if obj.References]
         check = verify_thickness_references(femmesh, mesh, model, faces, referenced)
         timings["verify"] = time.perf_counter() - tick
         if check["missed"] or check["foreign"] or check["double"]:
@@ -414,7 +486,10 @@ def make_analysis(mesh, doc=None, dictionary=None, name="ShipMesh", beam_section
     want_beams = len(mesh.beams) > 0 and (
         beam_sections is True
         or (beam_sections == "auto" and (not mesh.n_shells or fem_accepts_shells_with_beams())))
-    if len(mesh.beams) and not want_beams:
+    if len(mesh.beams) and not want_beams and beam_sections is False:
+        notes.append("{} beams are in the FemMesh without a beam section (beam_sections=False)"
+                     .format(len(mesh.beams)))
+    elif len(mesh.beams) and not want_beams:
         notes.append("{} beams are in the FemMesh but get no beam section: FreeCAD {} refuses "
                      "beam sections with shell thicknesses in one CalculiX analysis and writes "
                      "only the shells; use core.exports.write_inp for shells and beams"
@@ -458,7 +533,7 @@ def make_analysis(mesh, doc=None, dictionary=None, name="ShipMesh", beam_section
     summary = {
         "nodes": int(len(mesh.nodes)), "shells": int(mesh.n_shells),
         "beams": int(len(mesh.beams)),
-        "shell_thicknesses": [float(t) for t, c in zip(model.thickness_values, counts) if c],
+        "shell_thicknesses": [float(model.thickness_values[k]) for k in shell_groups],
         "beam_sections": len(beams),
         "default_thickness_plates": list(model.defaulted_plates),
         "default_section_rods": list(model.defaulted_rods),

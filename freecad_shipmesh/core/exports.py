@@ -28,6 +28,7 @@ import dataclasses
 import math
 import os
 import re
+import textwrap
 import time
 
 import numpy as np
@@ -111,6 +112,7 @@ class SolverModel:
     rod_section: np.ndarray  # (R,) index into section_values
     beam_orientation: np.ndarray  # (B, 3) unit vector normal to each beam
     rod_orientation: np.ndarray  # (R, 3) the rod's reference orientation (NaN: rod has no beams)
+    default_section: dict = None  # the section rods without one got
     warnings: list = dataclasses.field(default_factory=list)
 
 
@@ -120,10 +122,18 @@ def solver_model(mesh, dictionary=None, default_thickness=DEFAULT_THICKNESS,
 
     ``dictionary`` (an ElementDictionary) fills thicknesses the mesh lacks and gives rod sections.
     """
-    default_section = dict(default_section or DEFAULT_SECTION)
+    if default_section is None:
+        default_section = dict(DEFAULT_SECTION)
+    else:
+        given = default_section
+        default_section = _complete_section(given)
+        if default_section is None:
+            raise ValueError("default section {} needs area and iy".format(given))
+        default_section["name"] = str(given.get("name") or "DEFAULT")
     thickness = np.array(mesh.plate_thickness, dtype=float, copy=True)
     if thickness.shape[0] != len(mesh.plate_ids):
-        thickness = np.resize(thickness, len(mesh.plate_ids))
+        raise ValueError("the mesh has {} plate thicknesses for {} plates".format(
+            thickness.shape[0], len(mesh.plate_ids)))
     if dictionary is not None:
         for i, pid in enumerate(mesh.plate_ids):
             plate = dictionary.plates.get(pid)
@@ -167,7 +177,7 @@ def solver_model(mesh, dictionary=None, default_thickness=DEFAULT_THICKNESS,
         plate_group=group, shell_group=shell_group, shell_plate=shell_plate,
         rod_sections=sections, defaulted_rods=defaulted_rods, section_values=section_values,
         rod_section=rod_section, beam_orientation=beam_orientation,
-        rod_orientation=rod_orientation, warnings=warnings,
+        rod_orientation=rod_orientation, default_section=default_section, warnings=warnings,
     )
 
 
@@ -279,6 +289,18 @@ def export(mesh, path, format=None, dictionary=None, **options):
     if kind == "inp":
         return write_inp(mesh, path, dictionary=dictionary, **options)
     return write_gmsh(mesh, path, dictionary=dictionary, format=kind, **options)
+
+
+def _header_comments(f, marker, model, default_thickness):
+    if model.defaulted_plates:
+        _comment(f, marker, "default thickness {:g} mm for {} plates without one: {}".format(
+            default_thickness, len(model.defaulted_plates), _short_list(model.defaulted_plates)))
+    if model.defaulted_rods:
+        _comment(f, marker, "default section {} for {} rods without one: {}".format(
+            model.default_section["name"], len(model.defaulted_rods),
+            _short_list(model.defaulted_rods)))
+    for warning in model.warnings:
+        _comment(f, marker, warning)
 
 
 def _summary(fmt, path, mesh, model, started, **extra):
@@ -395,26 +417,20 @@ def write_nastran(mesh, path, dictionary=None, material=STEEL,
     bar_pid = n_shell_props + 1 + np.arange(len(model.section_values))
     mid = 1
     with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write("$ freecad-shipmesh Nastran bulk data: units mm, N, t, s, MPa\n")
-        f.write("$ {} nodes, {} CQUAD4, {} CTRIA3, {} CBAR\n".format(
+        _comment(f, "$", "freecad-shipmesh Nastran bulk data: units mm, N, t, s, MPa")
+        _comment(f, "$", "{} nodes, {} CQUAD4, {} CTRIA3, {} CBAR".format(
             len(mesh.nodes), len(mesh.quads), len(mesh.triangles), len(mesh.beams)))
-        if model.defaulted_plates:
-            f.write("$ default thickness {:g} mm for {} plates without one: {}\n".format(
-                default_thickness, len(model.defaulted_plates),
-                _short_list(model.defaulted_plates)))
-        if model.defaulted_rods:
-            f.write("$ default section {} for {} rods without one: {}\n".format(
-                (default_section or DEFAULT_SECTION)["name"], len(model.defaulted_rods),
-                _short_list(model.defaulted_rods)))
-        f.write("$ CBAR orientation: normal of the shell on the beam's edge, else the global\n"
-                "$ axis least aligned with the beam; PBAR I1 = iy (out of the plate)\n")
+        _header_comments(f, "$", model, default_thickness)
+        _comment(f, "$", "CBAR orientation: normal of the shell on the beam's edge, else the "
+                 "global axis least aligned with the beam; PBAR I1 = iy (out of the plate)")
         f.write(_card("MAT1", mid, material.youngs, None, material.poisson, material.density))
         for k, t in enumerate(model.thickness_values):
             plates = [mesh.plate_ids[i] for i in np.flatnonzero(model.plate_group == k)]
-            f.write("$ PSHELL {}: t = {:g} mm, plates {}\n".format(k + 1, t, _short_list(plates)))
+            _comment(f, "$", "PSHELL {}: t = {:g} mm, plates {}".format(
+                k + 1, t, _short_list(plates)))
             f.write(_card("PSHELL", k + 1, mid, float(t), mid, None, mid))
         for k, section in enumerate(model.section_values):
-            f.write("$ PBAR {}: {}\n".format(bar_pid[k], section["name"]))
+            _comment(f, "$", "PBAR {}: {}".format(bar_pid[k], section["name"]))
             f.write(_card("PBAR", int(bar_pid[k]), mid, section["area"], section["iy"],
                           section["iz"], section["j"]))
         coords = _clean(mesh.nodes, 6)
@@ -445,6 +461,12 @@ def write_nastran(mesh, path, dictionary=None, material=STEEL,
     return _summary("nastran", path, mesh, model, started,
                     shell_properties=int(n_shell_props),
                     beam_properties=int(len(model.section_values)))
+
+
+def _comment(f, marker, text):
+    """Comment lines of at most 80 columns (strict readers check every line's length)."""
+    for line in textwrap.wrap(text, 78 - len(marker), break_long_words=True) or [""]:
+        f.write("{} {}\n".format(marker, line))
 
 
 def _short_list(items, limit=20):
@@ -489,8 +511,9 @@ def _write_set(f, header, ids):
 def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEFAULT_THICKNESS,
               default_section=None, dialect="calculix", step=None):
     """Abaqus / CalculiX input: *NODE, *ELEMENT S4 / S3 / B31, an ELSET per plate (P_<id>) and
-    per rod (R_<id>), a *SHELL SECTION per distinct thickness, a *BEAM SECTION per rod with its
-    orientation line (the 1-direction: the plate normal), *MATERIAL with *ELASTIC and *DENSITY.
+    per rod (R_<id>), an NSET per response point (RP_<point id>), a *SHELL SECTION per distinct
+    thickness, a *BEAM SECTION per rod with its orientation line (the 1-direction: the plate
+    normal), *MATERIAL with *ELASTIC and *DENSITY.
 
     ``dialect="calculix"`` writes each rod's section as SECTION=RECT (the rectangle of equal area
     and iy: CalculiX expands B31 into bricks and accepts GENERAL only for its U1 element);
@@ -506,18 +529,11 @@ def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEF
     rod_names = set_names("R_", mesh.rod_ids)
     mat = material.name.upper()
     with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write("** freecad-shipmesh Abaqus/CalculiX input ({}): units mm, N, t, s, MPa\n"
-                .format(dialect))
-        f.write("** {} nodes, {} S4, {} S3, {} B31\n".format(len(mesh.nodes), n_quads, n_tris,
-                                                           n_beams))
-        if model.defaulted_plates:
-            f.write("** default thickness {:g} mm for {} plates without one: {}\n".format(
-                default_thickness, len(model.defaulted_plates),
-                _short_list(model.defaulted_plates)))
-        if model.defaulted_rods:
-            f.write("** default section {} for {} rods without one: {}\n".format(
-                (default_section or DEFAULT_SECTION)["name"], len(model.defaulted_rods),
-                _short_list(model.defaulted_rods)))
+        _comment(f, "**", "freecad-shipmesh Abaqus/CalculiX input ({}): units mm, N, t, s, "
+                 "MPa".format(dialect))
+        _comment(f, "**", "{} nodes, {} S4, {} S3, {} B31".format(len(mesh.nodes), n_quads,
+                                                                   n_tris, n_beams))
+        _header_comments(f, "**", model, default_thickness)
         f.write("*HEADING\nfreecad-shipmesh shell and beam model\n")
         coords = _clean(mesh.nodes, 9)
         f.write("*NODE, NSET=NALL\n")
@@ -558,6 +574,10 @@ def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEF
             if len(members):
                 _write_set(f, "*ELSET, ELSET=" + name, members)
                 rods_used.append(i)
+        if mesh.response_nodes:
+            point_names = set_names("RP_", list(mesh.response_nodes))
+            for set_name, node in zip(point_names, mesh.response_nodes.values()):
+                f.write("*NSET, NSET={}\n{}\n".format(set_name, int(node) + 1))
         f.write("*MATERIAL, NAME={}\n*ELASTIC\n{:.12g}, {:.12g}\n*DENSITY\n{:.12g}\n".format(
             mat, material.youngs, material.poisson, material.density))
         shell_sections = []
@@ -567,7 +587,7 @@ def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEF
                 continue
             name = "SHELL_{}".format(k + 1)
             plates = [mesh.plate_ids[i] for i in np.flatnonzero(model.plate_group == k)]
-            f.write("** {}: t = {:g} mm, plates {}\n".format(name, t, _short_list(plates)))
+            _comment(f, "**", "{}: t = {:g} mm, plates {}".format(name, t, _short_list(plates)))
             _write_set(f, "*ELSET, ELSET=" + name, members)
             f.write("*SHELL SECTION, ELSET={}, MATERIAL={}\n{:.12g}\n".format(name, mat, t))
             shell_sections.append({"elset": name, "thickness": float(t),
@@ -576,7 +596,7 @@ def write_inp(mesh, path, dictionary=None, material=STEEL, default_thickness=DEF
             section = model.rod_sections[i]
             n1 = _clean(model.rod_orientation[i], 9)
             direction = "{:.9g}, {:.9g}, {:.9g}\n".format(*n1)
-            f.write("** {}: {}\n".format(rod_names[i], section["name"]))
+            _comment(f, "**", "{}: {}".format(rod_names[i], section["name"]))
             if dialect == "calculix":
                 height, width = equivalent_rectangle(section)
                 f.write("*BEAM SECTION, ELSET={}, MATERIAL={}, SECTION=RECT\n".format(
