@@ -27,6 +27,7 @@ PROPERTY_GROUP = "ShipMesh"
 ID_PROPERTY = "ShipMeshId"
 KIND_PROPERTY = "ShipMeshKind"
 THICKNESS_PROPERTY = "ShipMeshThickness"
+STRIP_PROPERTY = "ShipMeshStripOf"  # a web strip already: its web's id ("-" where unknown)
 RESPONSE_KIND = "response"
 OBJECT_KINDS = core.PLATE_KINDS + core.ROD_KINDS + (RESPONSE_KIND,)
 GROUP_NAMES = {"plates": "Plates", "rods": "Stiffeners", "points": "Points"}
@@ -268,6 +269,10 @@ def build_document(dictionary, doc=None, name=None):
             obj.Label = "{} {}".format(LABEL_PREFIX[plate.kind], pid)
             obj.Shape = face
             _tag(obj, pid, plate.kind, plate.thickness, core.PLATE_KINDS)
+            if plate.strip_of is not None:
+                obj.addProperty("App::PropertyString", STRIP_PROPERTY, PROPERTY_GROUP,
+                                "This web is a strip of a web already (not split again)")
+                setattr(obj, STRIP_PROPERTY, plate.strip_of or "-")
             members["plates"].append(obj)
         for rid, edge in edges:
             rod = dictionary.rods[rid]
@@ -485,7 +490,7 @@ class _Reader:
             kind = "web" if core.web_ratio(xyz) > self.web_ratio else "plate"
         thickness = props.get("thickness") or self.default_thickness
         self.result.plates[plate_id] = Plate(plate_id, ids, kind=kind, thickness=thickness,
-                                             openings=openings)
+                                             openings=openings, strip_of=props.get("strip_of"))
 
     def add_free_edge(self, edge, label, rod_id, props):
         kind = props.get("kind")
@@ -573,6 +578,9 @@ def _properties(obj):
     value = getattr(obj, THICKNESS_PROPERTY, None)
     if isinstance(value, (int, float)) and value > 0:
         props["thickness"] = float(value)
+    value = getattr(obj, STRIP_PROPERTY, None)
+    if isinstance(value, str) and value:
+        props["strip_of"] = "" if value == "-" else value
     return props
 
 
