@@ -382,6 +382,7 @@ def refine(dictionary, options=None, progress=None):
         tolerance=tol,
         report=report,
         plate_normal={pid: _normal(dictionary, p) for pid, p in dictionary.plates.items()},
+        split_webs=set(webs),
     )
 
 

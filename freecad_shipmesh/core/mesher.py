@@ -29,6 +29,7 @@ RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-ful
 MAPPED_ANGLE_TOLERANCE = 25.0  # degrees off 90 a mapped face's corner may be
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
+ARC_SEGMENTS = 8  # an opening gets at least this many segments around
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
 
 
@@ -104,6 +105,12 @@ class Model:
         for s in self.surfaces:
             self.embedded[int(s)] = [t for d, t in gmsh.model.mesh.getEmbedded(2, int(s))
                                      if d == 1]
+
+    def radius(self, c):
+        """Radius of curvature at the middle of curve c (infinite for a line)."""
+        lo, hi = gmsh.model.getParametrizationBounds(1, c)
+        curvature = gmsh.model.getCurvature(1, c, [0.5 * (lo[0] + hi[0])])[0]
+        return 1.0 / curvature if curvature > 0 else float("inf")
 
     def mapped_face(self, s):
         """(corner point tags, 4 sides as lists of curve tags) when face s can be a mapped grid."""
@@ -306,6 +313,58 @@ def fix_parity(model, seg, mapped):
     return flips
 
 
+def surface_score(s):
+    """Non-conforming elements plus 0.3 per triangle on surface s (lower is better): the
+    indicators lambda and tau of DOMAIN.md, weighted towards lambda."""
+    from . import quality
+
+    tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=True)
+    order = np.argsort(tags)
+    tags = np.asarray(tags, dtype=np.int64)[order]
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+    score = 0.0
+    for kind, metrics, limit in ((3, quality.quad_metrics, 1.0 / 3.0),
+                                 (2, quality.triangle_metrics, 0.2)):
+        _, conn = _elements(2, s, kind)
+        if not len(conn):
+            continue
+        angles, lengths, _, _ = metrics(xyz, np.searchsorted(tags, conn))
+        ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
+        good = np.all((angles >= 45.0) & (angles <= 135.0), axis=1) & (ratio >= limit)
+        score += float(np.count_nonzero(~good))
+        if kind == 2:
+            score += 0.3 * len(conn)
+    return score
+
+
+def _snapshot(s):
+    """A surface's mesh as Gmsh holds it now: interior nodes and element connectivity (tags)."""
+    tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=False)
+    return (np.asarray(tags, dtype=np.int64), np.asarray(xyz, dtype=float).reshape(-1, 3),
+            _elements(2, s, 3)[1], _elements(2, s, 2)[1])
+
+
+def retry_recombination(model, mapped, first):
+    """Remesh each unstructured surface that has non-conforming elements or triangles with the
+    other recombination (Blossom <-> simple) and keep, per surface, whichever measured better.
+    Only the cleared surfaces are retriangulated (boundary meshes stay, so the mesh conforms),
+    but Gmsh recombines every surface again, so the first result of each unstructured surface
+    is kept as a snapshot. Returns (overrides {surface: snapshot}, {"tried", "kept"})."""
+    other = 0 if first == 1 else 1
+    free = [int(s) for s in model.surfaces if int(s) not in mapped]
+    first_scores = {s: surface_score(s) for s in free}
+    tried = [s for s in free if first_scores[s] > 0]
+    if not tried:
+        return {}, {"tried": 0, "kept": 0}
+    snapshots = {s: _snapshot(s) for s in free}
+    gmsh.model.mesh.clear([(2, s) for s in tried])
+    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", other)
+    gmsh.model.mesh.generate(2)
+    overrides = {s: snapshots[s] for s in free if first_scores[s] <= surface_score(s)}
+    kept = sum(1 for s in tried if s not in overrides)
+    return overrides, {"tried": len(tried), "kept": kept}
+
+
 def _elements(dim, tag, kind):
     types, tags, nodes = gmsh.model.mesh.getElements(dim, tag)
     width = {1: 2, 2: 3, 3: 4}[kind]
@@ -345,8 +404,17 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
 
     coarse, fine = refined.max_size, refined.min_size
 
+    web_curves = set()
+    for s in model.surfaces:
+        if model.surface_plate[int(s)] in refined.split_webs:
+            web_curves.update(abs(c) for c in model.surface_curves[int(s)])
+
     def target(c):
-        return coarse if model.straight[c] else fine
+        """Webs split into strips here take the strip width (about square elements, 4 over
+        the height), the rest the coarse size, openings at least ARC_SEGMENTS segments."""
+        if not model.straight[c]:
+            return min(fine, 2.0 * np.pi / ARC_SEGMENTS * model.radius(c))
+        return fine if c in web_curves and options.web_size == "strip" else coarse
 
     held = embed_response_points(model, refined)
     mapped = {}
@@ -392,23 +460,57 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         if options.optimize not in ("none", "", None):
             gmsh.model.mesh.optimize({"laplace2d": "Laplace2D", "relocate2d": "Relocate2D"}
                                      .get(options.optimize, options.optimize))
+        overrides = {}
+        if options.recombination_fallback and recombination in (0, 1):
+            overrides, info["recombination_fallback"] = retry_recombination(model, mapped,
+                                                                            recombination)
+    except MeshingError:
+        raise
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error
         raise MeshingError("Gmsh failed: {}".format(exc)) from None
     info["time_generate"] = time.perf_counter() - t_mesh
     say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
-    mesh = _extract(model, refined)
+    mesh = _extract(model, refined, overrides)
+    _LAST_MODEL["mesh"] = mesh
     info["time_total"] = time.perf_counter() - t0
     if not keep_model:
         gmsh.clear()
     return mesh, info
 
 
-def _extract(model, refined):
+def _extract(model, refined, overrides=None):
+    """The ShellMesh of the current Gmsh model, with the surfaces in `overrides` taken from
+    their snapshots (interior nodes renumbered after Gmsh's), unused nodes dropped."""
+    overrides = overrides or {}
     node_tags, xyz, _ = gmsh.model.mesh.getNodes()
     node_tags = np.asarray(node_tags, dtype=np.int64)
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    renumbered = {}
+    next_tag = int(node_tags.max()) + 1 if len(node_tags) else 1
+    extra_tags, extra_xyz = [], []
+    for s, (tags, coords, _, _) in overrides.items():
+        new = np.arange(next_tag, next_tag + len(tags), dtype=np.int64)
+        next_tag += len(tags)
+        extra_tags.append(new)
+        extra_xyz.append(coords)
+        order = np.argsort(tags)
+        renumbered[s] = (tags[order], new[order])
+    if extra_tags:
+        node_tags = np.concatenate([node_tags] + extra_tags)
+        xyz = np.vstack([xyz] + extra_xyz)
     order = np.argsort(node_tags)
     node_tags = node_tags[order]
-    nodes = np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+    nodes = xyz[order]
+
+    def surface_elements(s, kind):
+        if s not in overrides:
+            return _elements(2, s, kind)[1]
+        conn = overrides[s][2 if kind == 3 else 3]
+        old, new = renumbered[s]
+        if not len(old):
+            return conn
+        pos = np.clip(np.searchsorted(old, conn), 0, len(old) - 1)
+        return np.where(old[pos] == conn, new[pos], conn)
 
     def index(tags):
         return np.searchsorted(node_tags, tags)
@@ -417,17 +519,15 @@ def _extract(model, refined):
     plate_index = {pid: k for k, pid in enumerate(plate_ids)}
     rod_ids = sorted({r for r in model.curve_rod.values() if r is not None}, key=str)
     rod_index = {rid: k for k, rid in enumerate(rod_ids)}
-    quads, quad_plate, quad_tags, tris, tri_plate, tri_tags = [], [], [], [], [], []
+    quads, quad_plate, tris, tri_plate = [], [], [], []
     for s in model.surfaces:
         s = int(s)
         p = plate_index[model.surface_plate[s]]
-        et, conn = _elements(2, s, 3)
+        conn = surface_elements(s, 3)
         quads.append(conn)
-        quad_tags.append(et)
         quad_plate.append(np.full(len(conn), p, dtype=np.int64))
-        et, conn = _elements(2, s, 2)
+        conn = surface_elements(s, 2)
         tris.append(conn)
-        tri_tags.append(et)
         tri_plate.append(np.full(len(conn), p, dtype=np.int64))
         if not len(quads[-1]) and not len(tris[-1]):
             raise MeshingError("surface {} of plate {} has no elements".format(
@@ -451,10 +551,14 @@ def _extract(model, refined):
                       normals[quad_plate] if len(quads) else None)
     tris = _oriented(nodes[np.searchsorted(node_tags, tris)], tris,
                      normals[tri_plate] if len(tris) else None)
-    quad_tags = np.concatenate(quad_tags) if quad_tags else np.zeros(0, np.int64)
-    tri_tags = np.concatenate(tri_tags) if tri_tags else np.zeros(0, np.int64)
-    quad_sicn = _sicn(quad_tags)
-    tri_sicn = _sicn(tri_tags)
+    beams = np.vstack(beams) if beams else np.zeros((0, 2), np.int64)
+    curve_edges = np.vstack(curve_edges) if curve_edges else np.zeros((0, 2), np.int64)
+    used = np.unique(np.concatenate([quads.ravel(), tris.ravel(), beams.ravel(),
+                                     curve_edges.ravel()]))
+    keep = np.isin(node_tags, used)
+    point_tags = [int(t) for t in gmsh.model.mesh.getNodes(0, -1)[0]]
+    keep |= np.isin(node_tags, point_tags)
+    node_tags, nodes = node_tags[keep], nodes[keep]
     response_nodes = {}
     for pid, xyz in refined.response_points.items():
         d = np.linalg.norm(nodes - xyz, axis=1)
@@ -467,7 +571,7 @@ def _extract(model, refined):
         nodes=nodes,
         quads=index(quads),
         triangles=index(tris),
-        beams=index(np.vstack(beams)) if beams else np.zeros((0, 2), np.int64),
+        beams=index(beams),
         quad_plate=quad_plate,
         triangle_plate=tri_plate,
         beam_rod=np.concatenate(beam_rod) if beam_rod else [],
@@ -476,11 +580,9 @@ def _extract(model, refined):
         plate_thickness=thickness,
         rod_ids=rod_ids,
         rod_kind=[refined.rod_kind[r] for r in rod_ids],
-        curve_edges=index(np.vstack(curve_edges)) if curve_edges else None,
+        curve_edges=index(curve_edges),
         node_tags=node_tags,
         response_nodes=response_nodes,
-        quad_sicn=quad_sicn,
-        triangle_sicn=tri_sicn,
     )
 
 
@@ -499,35 +601,18 @@ def _oriented(points, conn, normals):
     return out
 
 
-def _sicn(element_tags):
-    if len(element_tags) == 0:
-        return np.zeros(0)
-    return np.asarray(gmsh.model.mesh.getElementQualities(element_tags, "minSICN"), dtype=float)
-
-
 
 def write_msh(path):
-    """Gmsh 4.1 file of the model just meshed (mesh_structure(..., keep_model=True)), with one
-    physical group per plate ("plate <id>") and per rod ("<kind> <id>")."""
-    if not gmsh.isInitialized() or not gmsh.model.getEntities(2):
-        raise MeshingError("no Gmsh model to write: mesh with keep_model=True first")
-    model = _LAST_MODEL.get("model")
-    by_plate = collections.defaultdict(list)
-    for s, pid in model.surface_plate.items():
-        by_plate[pid].append(s)
-    for pid in sorted(by_plate, key=str):
-        gmsh.model.addPhysicalGroup(2, by_plate[pid], name="plate {}".format(pid))
-    by_rod = collections.defaultdict(list)
-    for c, rid in model.curve_rod.items():
-        if rid is not None:
-            by_rod[rid].append(c)
-    for rid in sorted(by_rod, key=str):
-        kind = model.refined.rod_kind.get(rid, "rod")
-        gmsh.model.addPhysicalGroup(1, by_rod[rid], name="{} {}".format(kind, rid))
-    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-    gmsh.option.setNumber("Mesh.SaveAll", 0)
-    gmsh.write(path)
+    """Gmsh 4.1 file of the mesh just made (mesh_structure(..., keep_model=True)), with one
+    physical group per plate (P_<id>) and per rod (R_<id>), written by Gmsh from the final
+    arrays (they may mix two recombination passes, which Gmsh's own model no longer holds)."""
+    from .exports import write_gmsh
+
+    mesh = _LAST_MODEL.get("mesh")
+    if mesh is None:
+        raise MeshingError("no mesh to write: mesh with keep_model=True first")
     gmsh.clear()
+    write_gmsh(mesh, path)
 
 
 _LAST_MODEL = {}

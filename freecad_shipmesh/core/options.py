@@ -20,9 +20,14 @@ class MeshOptions:
     min_size: float = None
     max_size: float = None
     size_factor: float = 1.0  # multiplies the derived sizes
+    web_size: str = "coarse"  # coarse | strip: webs split here meshed at the strip width
+    # (strip: the sample's lambda 62 -> 78 at 2.1x the elements; G1 94.4 -> 95.9 at 1.16x,
+    # G2 95.4 -> 88.3; so not the default)
     # Gmsh
     algorithm: str = "frontal-quad"  # frontal-quad | frontal | delaunay | meshadapt | quasi-quad
     recombination: str = "blossom"  # blossom | blossom-full-quad | simple | simple-full-quad | none
+    recombination_fallback: bool = True  # remesh bad unstructured faces with the other
+    # recombination (Blossom <-> simple) and keep whichever measured better, face by face
     transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
     smoothing: int = 5  # Laplacian smoothing passes (Mesh.Smoothing)
     optimize: str = "none"  # post optimisation passes: none | laplace2d | relocate2d

@@ -30,6 +30,7 @@ class RefinedStructure:
     tolerance: float
     report: dict = dataclasses.field(default_factory=dict)
     plate_normal: dict = dataclasses.field(default_factory=dict)  # plate id -> unit normal (3,)
+    split_webs: set = dataclasses.field(default_factory=set)  # webs split into strips here
 
     def __post_init__(self):
         self.face_centroids = np.asarray(self.face_centroids, dtype=float).reshape(-1, 3)

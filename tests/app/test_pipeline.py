@@ -72,7 +72,7 @@ def test_mesh_writes_the_contracted_files_and_a_conforming_mesh(tmp_path):
                                                       mesh.triangles.ravel()])))
     text = (out / "mesh.msh").read_text()
     assert text.startswith("$MeshFormat\n4.1")
-    assert '"plate deck"' in text and '"stiffener L1"' in text
+    assert '"P_deck"' in text and '"R_L1"' in text
 
 
 def test_bad_input_exits_2_and_names_the_element(tmp_path):
