@@ -26,7 +26,7 @@ from .mesh import ShellMesh
 ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "frontal-quad": 8,
               "quasi-quad": 11}
 RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-full-quad": 3}
-MAPPED_ANGLE_TOLERANCE = 25.0  # degrees off 90 a mapped face's corner may be
+MAPPED_ANGLE_TOLERANCE = 40.0  # degrees off 90 a mapped face's corner may be
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 ARC_SEGMENTS = 8  # an opening gets at least this many segments around
@@ -96,7 +96,7 @@ class Model:
             ends = [t for _, t in gmsh.model.getBoundary([(1, int(c))], oriented=False,
                                                          combined=False)]
             self.curve_ends[int(c)] = ends
-            self.straight[int(c)] = gmsh.model.getType(1, int(c)) == "Line"
+            self.straight[int(c)] = self._is_straight(int(c), ends)
         self.surface_curves = {}
         for s in self.surfaces:
             bnd = gmsh.model.getBoundary([(2, int(s))], oriented=True, combined=False)
@@ -105,6 +105,16 @@ class Model:
         for s in self.surfaces:
             self.embedded[int(s)] = [t for d, t in gmsh.model.mesh.getEmbedded(2, int(s))
                                      if d == 1]
+
+    def _is_straight(self, c, ends):
+        """A line, or any curve as long as its chord (the degree-1 B-spline sides of a warped
+        plate's ruled surface are straight too)."""
+        if gmsh.model.getType(1, c) == "Line":
+            return True
+        if len(ends) != 2:
+            return False
+        chord = float(np.linalg.norm(self.points[ends[1]] - self.points[ends[0]]))
+        return abs(self.length[c] - chord) <= 1e-7 * max(self.length[c], 1.0)
 
     def radius(self, c):
         """Radius of curvature at the middle of curve c (infinite for a line)."""
