@@ -222,12 +222,21 @@ def solve_segments(model, mapped, target):
         broken = [s for s, (_, sides) in active.items()
                   if sum(seg[c] for c in sides[0]) != sum(seg[c] for c in sides[2])
                   or sum(seg[c] for c in sides[1]) != sum(seg[c] for c in sides[3])
-                  or _skew(sides, seg, length) > MAX_SKEW]
+                  or _skew(sides, seg, length) > MAX_SKEW
+                  or _aspect(sides, seg, length) > MAX_ASPECT * 1.01]
         if not broken:
             break
         for s in broken:
             del active[s]
     return seg, active
+
+
+def _aspect(sides, seg, length):
+    """Largest element aspect of a mapped grid: each side's own spacing against the spacing
+    of the sides it meets (a trapezoid's short side makes thinner elements than the mean)."""
+    spacing = [sum(length[c] for c in side) / sum(seg[c] for c in side) for side in sides]
+    return max(max(spacing[k], spacing[(k + 1) % 4]) / min(spacing[k], spacing[(k + 1) % 4])
+               for k in range(4))
 
 
 def _fractions(side, seg, length):
