@@ -14,6 +14,7 @@ What makes the mesh class-compliant and fast:
 
 import collections
 import os
+import pickle
 import tempfile
 import time
 
@@ -384,6 +385,53 @@ def retry_recombination(model, mapped, first):
     return overrides, {"tried": len(tried), "kept": kept}
 
 
+def both_recombinations(model, mapped, first, optimize):
+    """Mesh with both recombinations at once on the two cores: after the 1D mesh, a forked
+    copy of this process meshes the surfaces with the other recombination while this one uses
+    the first; each unstructured surface then keeps whichever result measured better. Both
+    share the 1D mesh (made before the fork), so the surfaces still conform. Returns
+    (overrides {surface: snapshot}, info), or None where fork is unavailable."""
+    if not hasattr(os, "fork"):
+        return None
+    other = 0 if first == 1 else 1
+    free = [int(s) for s in model.surfaces if int(s) not in mapped]
+    gmsh.model.mesh.generate(1)
+    read_fd, write_fd = os.pipe()
+    child = os.fork()
+    if child == 0:  # the copy: mesh, measure, send, and leave without any clean-up
+        status = 1
+        try:
+            os.close(read_fd)
+            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", other)
+            gmsh.model.mesh.generate(2)
+            _optimize(optimize)
+            data = {s: (surface_score(s), _snapshot(s)) for s in free}
+            with os.fdopen(write_fd, "wb") as out:
+                pickle.dump(data, out, protocol=4)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_fd)
+    try:
+        gmsh.model.mesh.generate(2)
+        _optimize(optimize)
+        with os.fdopen(read_fd, "rb") as inp:
+            data = pickle.load(inp)
+    except (EOFError, pickle.UnpicklingError):
+        data = {}
+    finally:
+        os.waitpid(child, 0)
+    overrides = {s: snap for s, (score, snap) in data.items() if score < surface_score(s)}
+    return overrides, {"tried": len(free), "kept": len(overrides), "parallel": True,
+                       "other_failed": not data and bool(free)}
+
+
+def _optimize(optimize):
+    if optimize not in ("none", "", None):
+        gmsh.model.mesh.optimize({"laplace2d": "Laplace2D", "relocate2d": "Relocate2D"}
+                                 .get(optimize, optimize))
+
+
 def _elements(dim, tag, kind):
     types, tags, nodes = gmsh.model.mesh.getElements(dim, tag)
     width = {1: 2, 2: 3, 3: 4}[kind]
@@ -475,14 +523,18 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         len(mapped), len(model.surfaces), flips))
     t_mesh = time.perf_counter()
     try:
-        gmsh.model.mesh.generate(2)
-        if options.optimize not in ("none", "", None):
-            gmsh.model.mesh.optimize({"laplace2d": "Laplace2D", "relocate2d": "Relocate2D"}
-                                     .get(options.optimize, options.optimize))
+        both = None
+        if options.recombination_fallback and recombination in (0, 1) and options.processes > 1:
+            both = both_recombinations(model, mapped, recombination, options.optimize)
         overrides = {}
-        if options.recombination_fallback and recombination in (0, 1):
-            overrides, info["recombination_fallback"] = retry_recombination(model, mapped,
-                                                                            recombination)
+        if both is not None:
+            overrides, info["recombination_fallback"] = both
+        else:
+            gmsh.model.mesh.generate(2)
+            _optimize(options.optimize)
+            if options.recombination_fallback and recombination in (0, 1):
+                overrides, info["recombination_fallback"] = retry_recombination(
+                    model, mapped, recombination)
     except MeshingError:
         raise
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error
