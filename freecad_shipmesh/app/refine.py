@@ -58,9 +58,24 @@ class WebSplit:
         self.rectangular = self._is_box(uv)
         self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
+        self.crossings = self._crossings(dictionary, plate)
         self.replaced = []
         if covered_by:
             self._take_levels(dictionary, covered_by)
+
+    def _crossings(self, dictionary, plate):
+        """u of the points of the model that lie inside this web, off its own corners: where
+        other plates or stiffeners meet it, lines across it exist already."""
+        xyz = np.array(list(dictionary.points.values()), dtype=float).reshape(-1, 3)
+        normal = np.cross(self.ex, self.ey)
+        span = self.u1 - self.u0
+        tol = max(dictionary.tolerance, 1e-6 * span)
+        off = np.abs((xyz - self.origin) @ normal) <= tol
+        u = (xyz - self.origin) @ self.ex
+        v = (xyz - self.origin) @ self.ey
+        inside = off & (u > self.u0 + tol) & (u < self.u1 - tol) & (v >= self.v0 - tol) & (
+            v <= self.v1 + tol)
+        return sorted(set(np.round(u[inside], 6)))
 
     def covers(self, dictionary, other, tol):
         """True when plate `other` lies in this web's plane and inside its outline box."""
@@ -105,7 +120,12 @@ class WebSplit:
 
     def virtual_positions(self):
         """u of each virtual stiffener: one strip width beside each opening, merged when close,
-        dropped where it would cross another opening or lie on the web's end."""
+        dropped where it would cross another opening or lie on the web's end, and left out
+        where a line across the web exists already (a crossing plate) close by."""
+        return [u for u, existing in self._band_edges() if not existing]
+
+    def _band_edges(self):
+        """(u, exists already) of every line across the web that bounds an opening's band."""
         margin = self.strip_width
         raw = []
         for umin, umax, _, _ in self.opening_boxes:
@@ -125,16 +145,25 @@ class WebSplit:
             clear = CONFLICT_FRACTION * margin
             if any(umin - clear < u < umax + clear for umin, umax, _, _ in self.opening_boxes):
                 continue
-            out.append(u)
+            near = [e for e in self.crossings if abs(e - u) < MERGE_FRACTION * margin
+                    and not any(umin - clear < e < umax + clear
+                                for umin, umax, _, _ in self.opening_boxes)]
+            if near:
+                out.append((min(near, key=lambda e: abs(e - u)), True))
+            else:
+                out.append((u, False))
         return out
 
     def strip_intervals(self, level):
         """u intervals of a strip line at v = level, cut where it would meet an opening."""
         clear = CONFLICT_FRACTION * self.strip_width
+        edges = sorted(u for u, _ in self._band_edges())
         blocked = []
         for umin, umax, vmin, vmax in self.opening_boxes:
             if vmin - clear < level < vmax + clear:
-                blocked.append((umin - self.strip_width, umax + self.strip_width))
+                left = max([u for u in edges if u <= umin] or [self.u0])
+                right = min([u for u in edges if u >= umax] or [self.u1])
+                blocked.append((left, right))
         blocked.sort()
         intervals, start = [], self.u0
         for b0, b1 in blocked:
