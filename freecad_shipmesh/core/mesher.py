@@ -471,6 +471,10 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
 
     coarse, fine = refined.max_size, refined.min_size
 
+    webs = [p for p, kind in refined.plate_kind.items() if kind == "web"]
+    strip_sizing = options.web_size == "strip" or (
+        options.web_size == "auto" and len(refined.split_webs) * 2 >= max(len(webs), 1))
+    info["web_size"] = "strip" if strip_sizing else "coarse"
     web_curves = set()
     for s in model.surfaces:
         if model.surface_plate[int(s)] in refined.split_webs:
@@ -481,7 +485,7 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         the height), the rest the coarse size, openings at least ARC_SEGMENTS segments."""
         if not model.straight[c]:
             return min(fine, 2.0 * np.pi / ARC_SEGMENTS * model.radius(c))
-        return fine if c in web_curves and options.web_size == "strip" else coarse
+        return fine if c in web_curves and strip_sizing else coarse
 
     held = embed_response_points(model, refined)
     mapped = {}

@@ -20,9 +20,12 @@ class MeshOptions:
     min_size: float = None
     max_size: float = None
     size_factor: float = 1.0  # multiplies the derived sizes
-    web_size: str = "coarse"  # coarse | strip: webs split here meshed at the strip width
-    # (strip: the sample's lambda 62 -> 78 at 2.1x the elements; G1 94.4 -> 95.9 at 1.16x,
-    # G2 95.4 -> 88.3; so not the default)
+    web_size: str = "auto"  # strip | coarse | auto: webs split here meshed at the strip
+    # width (strip) or at the maximum size along their length (coarse); auto is strip when
+    # the dictionary gives its webs whole (as FreeCAD models and the sample do), coarse when
+    # it gives them as strips already (the reference files: there the element count is the
+    # benchmark). Measured: sample lambda 73.6 -> 89.3 at 1.6x the elements; G1 97.3 -> 98.1
+    # at 1.15x, G2 96.2 -> 96.9 at 1.6x, W1 95.0 -> 96.0 at 1.06x.
     # Gmsh
     algorithm: str = "frontal-quad"  # frontal-quad | frontal | delaunay | meshadapt | quasi-quad
     recombination: str = "blossom"  # blossom | blossom-full-quad | simple | simple-full-quad | none
