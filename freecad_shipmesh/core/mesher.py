@@ -15,6 +15,7 @@ What makes the mesh class-compliant and fast:
 import collections
 import os
 import pickle
+import sys
 import tempfile
 import time
 
@@ -391,7 +392,7 @@ def both_recombinations(model, mapped, first, optimize):
     the first; each unstructured surface then keeps whichever result measured better. Both
     share the 1D mesh (made before the fork), so the surfaces still conform. Returns
     (overrides {surface: snapshot}, info), or None where fork is unavailable."""
-    if not hasattr(os, "fork"):
+    if not hasattr(os, "fork") or "FreeCADGui" in sys.modules:  # no fork of a GUI process
         return None
     other = 0 if first == 1 else 1
     free = [int(s) for s in model.surfaces if int(s) not in mapped]
