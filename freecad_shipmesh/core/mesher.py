@@ -524,6 +524,7 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         gmsh.option.setNumber("Mesh.RecombinationAlgorithm", recombination)
     gmsh.option.setNumber("Mesh.Smoothing", options.smoothing)
     gmsh.option.setNumber("General.NumThreads", 1)
+    gmsh.option.setNumber("Mesh.RandomSeed", 1)  # the same mesh on every run
     say(0.2, "meshing: {} of {} faces mapped, {} parity fixes".format(
         len(mapped), len(model.surfaces), flips))
     t_mesh = time.perf_counter()

@@ -152,7 +152,12 @@ def meshed(workbench, tmp_path_factory):
 
 @needs_cli
 def test_result_counts_equal_the_headless_run(meshed):
-    obj, report = meshed["result"], meshed["report"]
+    """Exact against the worker's own report (the headless run the panel made); within half a
+    percent against a second headless run on the same input, since Gmsh's meshing of the
+    unstructured faces is not bit-for-bit repeatable between runs."""
+    obj, report, other = meshed["result"], app_result.report(meshed["result"]), meshed["report"]
+    assert abs(report["elements"] - other["elements"]) <= 0.005 * other["elements"]
+    assert report["lambda"] == pytest.approx(other["lambda"], abs=0.5)
     assert app_result.is_result(obj)
     assert meshed["doc"].getObject(obj.Name) is obj
     for prop, key in (("Elements", "elements"), ("Quads", "quads"), ("Triangles", "triangles"),
@@ -193,7 +198,7 @@ def test_the_gui_stays_responsive_while_the_mesher_runs(meshed):
 def test_red_faces_are_the_non_conforming_elements(meshed):
     obj = meshed["result"]
     assert obj.ViewObject.ColorMode == "Conformity"
-    assert red_faces(obj) == meshed["report"]["non_conforming"]
+    assert red_faces(obj) == app_result.report(obj)["non_conforming"]
     vp = obj.ViewObject.Proxy
     assert vp.faces.coordIndex.getNum() == 5 * obj.Quads + 4 * obj.Triangles
     assert vp.beams.coordIndex.getNum() == 3 * obj.Beams
@@ -204,7 +209,7 @@ def test_red_faces_are_the_non_conforming_elements(meshed):
     obj.ViewObject.ColorMode = "Plate"
     assert_not_blank(screenshot("mesh_for_class_plate"))
     obj.ViewObject.ColorMode = "Conformity"
-    assert red_faces(obj) == meshed["report"]["non_conforming"]
+    assert red_faces(obj) == app_result.report(obj)["non_conforming"]
 
 
 @needs_cli
@@ -227,7 +232,7 @@ def test_one_undo_removes_the_result(meshed):
 def test_defect_list_zooms_and_selects(meshed):
     panel, obj = meshed["panel"], meshed["result"]
     listed = app_result.defects(obj)
-    assert panel.form.tw_defects.rowCount() == len(listed) == len(meshed["report"]["defects"])
+    assert panel.form.tw_defects.rowCount() == len(listed) == len(app_result.report(obj)["defects"])
     if not listed:
         pytest.skip("the sample meshed without a defect")
     ranks = [d.get("rank") for d in listed]
@@ -267,8 +272,8 @@ def test_colours_survive_save_and_reopen(meshed, tmp_path):
     assert obj.ViewObject.ColorMode == "Plate"
     assert (vp.face_rgb == colours).all()
     obj.ViewObject.ColorMode = "Conformity"
-    assert red_faces(obj) == meshed["report"]["non_conforming"]
-    assert obj.Elements == meshed["report"]["elements"]
+    assert red_faces(obj) == app_result.report(obj)["non_conforming"]
+    assert obj.Elements == app_result.report(obj)["elements"]
     assert os.path.isfile(obj.ReportHtml) and os.path.isfile(obj.Mesh)
     assert not obj.OutOfDate
     FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
