@@ -21,6 +21,7 @@ from ..core.dictionary import DictionaryError  # noqa: E402
 from ..core.dictionary import frame_of  # noqa: E402
 from ..core.options import MeshOptions  # noqa: E402
 from ..core.refined import RefinedStructure  # noqa: E402
+from . import fuse  # noqa: E402
 from . import shapes  # noqa: E402
 
 CONFLICT_FRACTION = 0.25  # a strip line closer than this many strip widths to an opening is cut
@@ -290,10 +291,9 @@ def refine(dictionary, options=None, progress=None):
     while True:
         inputs = faces + [e for _, _, e in lines] + rods + vertices + [f for _, f in holes]
         try:
-            result, pieces = inputs[0].generalFuse(inputs[1:], tol)
+            result, pieces = fuse.general_fuse(inputs, tol)
         except Part.OCCError as exc:
             raise DictionaryError("the general fuse failed: {}".format(exc)) from None
-        pieces = [p if p else [shape] for p, shape in zip(pieces, inputs)]  # untouched: itself
         if not options.align_junctions or align_rounds >= MAX_ALIGN_ROUNDS:
             break
         first_hole = len(faces) + len(lines) + len(rods) + len(vertices)

@@ -190,3 +190,13 @@ def test_junction_alignment_splits_a_rectangle_at_the_t_junction_opposite():
     assert aligned.report["alignment_lines"] == 1
     assert has_vertex(compound(aligned), (400, 0, 0))
     assert sum(aligned.face_areas) == pytest.approx(1000 * 1000)
+
+
+def test_plates_that_touch_nothing_keep_their_provenance():
+    pts = {"a": (0, 0, 0), "b": (1000, 0, 0), "c": (1000, 500, 0), "d": (0, 500, 0),
+           "e": (0, 0, 3000), "f": (1000, 0, 3000), "g": (1000, 500, 3000), "h": (0, 500, 3000)}
+    d = make(pts, [dm.Plate("low", ["a", "b", "c", "d"], thickness=8.0),
+                   dm.Plate("high", ["e", "f", "g", "h"], thickness=8.0)])
+    r = refine.refine(d, MeshOptions(web_strips=1))
+    assert sorted(r.face_plate) == ["high", "low"]
+    assert sum(r.face_areas) == pytest.approx(2 * 1000 * 500)
