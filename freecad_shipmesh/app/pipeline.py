@@ -2,6 +2,13 @@
 
 `bin/shipmesh` and the GUI's worker process both call `main`; the contract (arguments, outputs,
 progress lines, exit codes) is in docs/CONTRACTS.md.
+
+Speed: importing this module is cheap (no FreeCAD, Gmsh or numpy), so that `main` can start the
+report's background renderer (`core.report.Renderer`) before the heavy imports: a second Python
+process that imports matplotlib and lays out the figures while this one loads, refines and
+meshes, and draws the pictures while this one writes mesh.msh, mesh.npz and report.json. Where
+it cannot run (one CPU, not a plain python, SHIPMESH_RENDER_PROCESS=0, or it failed) the
+pictures are drawn here at the end, as before; report.json "renderer" says which.
 """
 
 import argparse
@@ -12,15 +19,12 @@ import sys
 import time
 import traceback
 
-from ..freecad_path import ensure_freecad
+try:
+    import resource
+except ImportError:  # Windows: no CPU times of children in the report
+    resource = None
 
-ensure_freecad()
-
-from ..core import formats  # noqa: E402
-from ..core import validation  # noqa: E402
-from ..core.dictionary import DictionaryError  # noqa: E402
-from ..core.mesher import MeshingError  # noqa: E402
-from ..core.options import MeshOptions  # noqa: E402
+from ..core.options import MeshOptions
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_MESH_FAILED = 0, 2, 3
 STAGES = ("load", "refine", "mesh", "quality", "report")
@@ -56,12 +60,18 @@ class Progress:
 
 def load_input(path, options=None, warnings=None):
     """Element dictionary from a .json (reference or native), .FCStd or STEP file."""
+    from ..core import formats
+    from ..core.dictionary import DictionaryError
+
     ext = os.path.splitext(path)[1].lower()
     if not os.path.exists(path):
         raise DictionaryError("input {}: no such file".format(path))
     if ext == ".json":
         d = formats.load(path)
     elif ext in (".fcstd", ".step", ".stp", ".brep", ".brp", ".iges", ".igs"):
+        from ..freecad_path import ensure_freecad
+
+        ensure_freecad()
         from . import shapes
 
         kwargs = {}
@@ -75,8 +85,14 @@ def load_input(path, options=None, warnings=None):
     return d
 
 
-def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",)):
-    """Refine, mesh and measure a dictionary; returns (mesh, report dict, refined)."""
+def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",),
+                    renderer=None):
+    """Refine, mesh and measure a dictionary; returns (mesh, report dict, refined).
+
+    ``renderer`` (a started ``core.report.Renderer``) is handed the mesh and its element
+    quality as soon as they exist, so it draws while mesh.msh is written and the summary and
+    conformity checks are computed. The timings keep their meaning: "mesh" includes writing
+    mesh.msh, "quality" the element measures, summary and checks."""
     from ..core import mesher
     from ..core import quality
     from . import refine
@@ -87,27 +103,49 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     refined = refine.refine(dictionary, options, progress.stage("refine"))
     timings["refine"] = time.perf_counter() - t
     t = time.perf_counter()
+    write_msh = outdir is not None and "msh" in formats_out
     mesh, info = mesher.mesh_structure(refined, options, progress.stage("mesh"),
-                                       keep_model=outdir is not None and "msh" in formats_out)
-    if outdir is not None and "msh" in formats_out:
-        mesher.write_msh(os.path.join(outdir, "mesh.msh"))
+                                       keep_model=write_msh)
     timings["mesh"] = time.perf_counter() - t
     say = progress.stage("quality")
     t = time.perf_counter()
     elements = quality.element_quality(mesh, options)
+    if renderer is not None:
+        renderer.submit(mesh, elements, options, options.render)
+    timings["quality"] = time.perf_counter() - t
+    if write_msh:
+        t = time.perf_counter()
+        mesher.write_msh(os.path.join(outdir, "mesh.msh"))
+        timings["mesh"] += time.perf_counter() - t
+    t = time.perf_counter()
     summary = quality.summary(mesh, elements, options)
     checks = quality.check_conformity(mesh, dictionary.response_points, refined.tolerance,
                                       elements)
-    timings["quality"] = time.perf_counter() - t
+    timings["quality"] += time.perf_counter() - t
     say(1.0, "{elements} elements, lambda {lambda:.1f}, xi {xi:.1f}, tau {tau:.1f}".format(
         **{k: (summary[k] or 0) for k in ("elements", "lambda", "xi", "tau")}))
     return mesh, {"summary": summary, "checks": checks, "timings": timings, "mesher": info,
                   "refinement": refined.report, "elements": elements}, refined
 
 
-def run(input_path, outdir, options, progress=None, dictionary=None):
-    """The whole headless job; returns the report dict written to OUTDIR/report.json."""
+def run(input_path, outdir, options, progress=None, dictionary=None, renderer=None):
+    """The whole headless job; returns the report dict written to OUTDIR/report.json.
+
+    ``renderer``: a ``core.report.Renderer`` already started (``main`` starts it before the
+    heavy imports); by default one is started here. It is stopped when the run ends."""
     from ..core import report as report_mod
+
+    if renderer is None:
+        renderer = report_mod.Renderer.start()
+    try:
+        return _run(input_path, outdir, options, progress, dictionary, renderer)
+    finally:
+        renderer.close()
+
+
+def _run(input_path, outdir, options, progress, dictionary, renderer):
+    from ..core import report as report_mod
+    from ..core import validation
 
     progress = progress or Progress()
     t0 = time.perf_counter()
@@ -123,7 +161,7 @@ def run(input_path, outdir, options, progress=None, dictionary=None):
         len(dictionary.response_points),
         ", {} warnings".format(len(warnings)) if warnings else ""))
     mesh, result, refined = mesh_dictionary(dictionary, options, progress, outdir,
-                                            options.formats)
+                                            options.formats, renderer)
     timings = dict(result["timings"], load=t_load)
     say = progress.stage("report")
     t = time.perf_counter()
@@ -142,12 +180,23 @@ def run(input_path, outdir, options, progress=None, dictionary=None):
              "warnings": warnings, "refinement": result["refinement"],
              "mesher": result["mesher"], "exports": exports}
     timings["total"] = time.perf_counter() - progress.t0
+    t_wait = time.perf_counter()
+    pictures = renderer.pictures()
+    timings["pictures_wait"] = time.perf_counter() - t_wait
+    if renderer.error:
+        say(0.5, "pictures drawn in-process ({})".format(renderer.error.splitlines()[0][:200]))
+    extra["renderer"] = renderer.mode if not renderer.error else "in-process (failed: {})".format(
+        renderer.error)
     report_mod.write_report_html(os.path.join(outdir, "report.html"), mesh, result["elements"],
                                  options=options, timings=timings, summary=result["summary"],
                                  checks=result["checks"], source=input_path,
-                                 render=options.render)
+                                 render=options.render, pictures=pictures)
     timings["report"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - progress.t0
+    timings["cpu_main"] = time.process_time()  # this process, from its start
+    if resource is not None:  # the renderer's (and any other finished child's)
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        timings["cpu_children"] = children.ru_utime + children.ru_stime
     report = report_mod.write_report_json(os.path.join(outdir, "report.json"), result["summary"],
                                           result["checks"], timings, options, extra)
     say(1.0, "report written in {:.2f} s: {}".format(time.perf_counter() - t,
@@ -207,6 +256,8 @@ def _add_options(parser):
 
 
 def options_from_args(args):
+    from ..core.dictionary import DictionaryError
+
     formats_out = tuple(f.strip() for f in args.format.split(",") if f.strip())
     bad = [f for f in formats_out if f not in ("msh", "bdf", "inp", "unv")]
     if bad:
@@ -254,6 +305,16 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     progress = Progress(args.progress_format)
+    renderer = None
+    if args.command == "mesh":  # first, so that it works while the rest is imported
+        from ..core.report import Renderer
+
+        renderer = Renderer.start()
+    from ..core.dictionary import DictionaryError
+    from ..core.mesher import MeshingError
+    from ..freecad_path import ensure_freecad
+
+    ensure_freecad()
     try:
         options = options_from_args(args)
         if args.command == "demo":
@@ -261,7 +322,7 @@ def main(argv=None):
 
             report = demo.run_demo(args.outdir, options, args.elements, progress)
         else:
-            report = run(args.input, args.outdir, options, progress)
+            report = run(args.input, args.outdir, options, progress, renderer=renderer)
     except DictionaryError as exc:
         progress.emit("error", 1.0, "bad input: {}".format(exc))
         return EXIT_BAD_INPUT
@@ -275,6 +336,9 @@ def main(argv=None):
         progress.emit("error", 1.0, "meshing failed: {}: {}\n{}".format(
             type(exc).__name__, exc, traceback.format_exc()))
         return EXIT_MESH_FAILED
+    finally:
+        if renderer is not None:
+            renderer.close()
     progress.emit("done", 1.0, _summary_line(report))
     print(os.path.join(args.outdir, "report.html"))
     return EXIT_OK

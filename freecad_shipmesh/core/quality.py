@@ -13,6 +13,7 @@ Public entry points:
 
 import dataclasses
 import math
+import sys
 
 import numpy as np
 
@@ -408,6 +409,19 @@ def _components_numpy(n_vertices, u, v):
         labels = hooked
 
 
+SCIPY_FROM = 50_000  # graph vertices from which scipy's labelling beats importing it (0.06 s)
+
+
+def _labels(n_vertices, u, v):
+    """Connected component labels: numpy's for small graphs (a defect set of a few thousand
+    elements is labelled in milliseconds, less than scipy.sparse takes to import), scipy's
+    for large ones or when scipy is already loaded. Both label each component by its lowest
+    vertex, so ``cluster_labels`` numbers the clusters the same either way."""
+    if n_vertices < SCIPY_FROM and "scipy.sparse.csgraph" not in sys.modules:
+        return _components_numpy(n_vertices, u, v)
+    return _components(n_vertices, u, v)
+
+
 def _components(n_vertices, u, v):
     try:
         from scipy.sparse import coo_matrix
@@ -436,7 +450,7 @@ def cluster_labels(mesh, selected, n_quads):
     elements, nodes = _shell_nodes(mesh, selected, n_quads)
     local = np.searchsorted(selected, elements)  # selected is sorted
     used, node_local = np.unique(nodes, return_inverse=True)
-    labels = _components(len(selected) + len(used), local, len(selected) + node_local)
+    labels = _labels(len(selected) + len(used), local, len(selected) + node_local)
     return np.unique(labels[: len(selected)], return_inverse=True)[1].astype(np.int64)
 
 

@@ -145,6 +145,35 @@ def _png(fig, dpi=100):
     return buffer.getvalue()
 
 
+def _paths(polylines, closed):
+    """matplotlib Paths of an (n, k, 2) array of polylines (closed: a CLOSEPOLY is added), built
+    without the per-path validation of Path(): that validation is most of the cost of a 13,000
+    polygon collection. Same paths as PolyCollection / LineCollection make."""
+    from matplotlib.path import Path
+
+    polylines = np.asarray(polylines, dtype=float)
+    codes = None
+    if closed:
+        polylines = np.concatenate([polylines, polylines[:, :1]], axis=1)
+        codes = np.full(polylines.shape[1], Path.LINETO, dtype=Path.code_type)
+        codes[0] = Path.MOVETO
+        codes[-1] = Path.CLOSEPOLY
+    fast = getattr(Path, "_fast_from_codes_and_verts", None)
+    if fast is None:  # a matplotlib without it: the public constructor
+        return [Path(xy, codes) for xy in polylines]
+    return [fast(xy, codes) for xy in polylines]
+
+
+def _collection(polylines, closed, **kwargs):
+    """One PathCollection of the polylines: drawn exactly as a PolyCollection (closed) or a
+    LineCollection (open) of the same vertices, built several times faster."""
+    from matplotlib.collections import PathCollection
+
+    if not closed:
+        kwargs.setdefault("facecolors", "none")
+    return PathCollection(_paths(polylines, closed), **kwargs)
+
+
 def _limit_lines(ax, lines):
     for x, colour, style, label in lines:
         ax.axvline(x, color=colour, linestyle=style, linewidth=1.2, label=label)
@@ -152,40 +181,57 @@ def _limit_lines(ax, lines):
 
 def _stacked(ax, series, bins):
     """Stacked histogram as one filled step outline per series: a handful of artists instead of
-    a patch per bar, which is what keeps the report fast."""
+    a patch per bar, which is what keeps the report fast. The StepPatch is what ``ax.stairs``
+    makes, added without its data-limit update (the limits are set here)."""
+    from matplotlib.patches import StepPatch
+
     base = np.zeros(len(bins) - 1)
     for values, colour, label in series:
         counts = np.histogram(np.asarray(values, dtype=float), bins=bins)[0].astype(float)
         if not counts.any():
             continue
-        ax.stairs(base + counts, bins, baseline=base.copy(), fill=True, color=colour,
-                  label=label)
+        ax.add_artist(StepPatch(base + counts, bins, baseline=base.copy(), fill=True,
+                                linewidth=0, facecolor=colour, label=label))
         base = base + counts
     ax.set_xlim(bins[0], bins[-1])
     ax.set_ylim(0.0, max(float(base.max()), 1.0) * 1.08)
 
 
-def histograms_png(quality, options=None):
-    """PNG bytes of one 2 x 2 figure: corner angle, edge ratio, eta and SICN histograms, with the
-    class limits drawn as vertical lines (one figure: a quarter of the drawing overhead)."""
-    options = options or MeshOptions()
+HISTOGRAM_PANELS = (("Corner angles", "angle (degrees)"),
+                    ("Edge ratio (shortest / longest)", "edge ratio"),
+                    ("eta of quads", "eta"),
+                    ("SICN (signed inverse condition number)", "SICN"))
+
+
+def histogram_figure():
+    """The histograms' figure before any data: 2 x 2 titled, labelled panels. Laying it out is a
+    third of the histograms' cost, so the background renderer does it while it waits."""
     fig = _figure_class()(figsize=(11.0, 6.8))
     fig.subplots_adjust(left=0.07, right=0.985, bottom=0.08, top=0.95, wspace=0.18, hspace=0.32)
-    is_quad = quality.is_quad
-    quad_colour, tri_colour = "#5c8fd6", "#f0a030"
-
-    def panel(position, title, xlabel):
+    axes = []
+    for position, (title, xlabel) in enumerate(HISTOGRAM_PANELS, start=1):
         ax = fig.add_subplot(2, 2, position)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel(xlabel, fontsize=9)
         ax.set_ylabel("count", fontsize=9)
         ax.tick_params(labelsize=8)
-        return ax
+        axes.append(ax)
+    return fig, axes
+
+
+def histograms_png(quality, options=None, figure=None):
+    """PNG bytes of one 2 x 2 figure: corner angle, edge ratio, eta and SICN histograms, with the
+    class limits drawn as vertical lines (one figure: a quarter of the drawing overhead).
+    ``figure``: an unused ``histogram_figure()`` to draw into (default: a new one)."""
+    options = options or MeshOptions()
+    fig, axes = figure or histogram_figure()
+    is_quad = quality.is_quad
+    quad_colour, tri_colour = "#5c8fd6", "#f0a030"
 
     top = 180.0
     if quality.n_elements:
         top = max(top, float(np.nanmax(quality.angles)))
-    ax = panel(1, "Corner angles", "angle (degrees)")
+    ax = axes[0]
     _stacked(ax, [(quality.angles[is_quad].reshape(-1), quad_colour, "quad corners"),
                   (quality.angles[~is_quad, :3].reshape(-1), tri_colour, "triangle corners")],
              np.arange(0.0, top + 2.5, 2.5))
@@ -196,7 +242,7 @@ def histograms_png(quality, options=None):
                       (options.degenerate_angle, "magenta", ":", "degenerate triangle")])
     ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
 
-    ax = panel(2, "Edge ratio (shortest / longest)", "edge ratio")
+    ax = axes[1]
     _stacked(ax, [(quality.edge_ratio[is_quad], quad_colour, "quads"),
                   (quality.edge_ratio[~is_quad], tri_colour, "triangles")],
              np.linspace(0.0, 1.0, 51))
@@ -205,7 +251,7 @@ def histograms_png(quality, options=None):
                       (options.degenerate_ratio, "magenta", ":", "degenerate triangle")])
     ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
 
-    ax = panel(3, "eta of quads", "eta")
+    ax = axes[2]
     _stacked(ax, [(quality.eta[is_quad], quad_colour, "quads")], np.linspace(0.0, 1.0, 51))
     regular_eta = 1.0 - (quality_mod.REGULAR_MAX_ANGLE - 90.0) / 90.0
     class_eta = 1.0 - (quality_mod.CS_MAX_ANGLE - 90.0) / 90.0
@@ -217,7 +263,7 @@ def histograms_png(quality, options=None):
     ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
 
     low = min(0.0, float(np.min(quality.sicn))) if quality.n_elements else 0.0
-    ax = panel(4, "SICN (signed inverse condition number)", "SICN")
+    ax = axes[3]
     _stacked(ax, [(quality.sicn[is_quad], quad_colour, "quads"),
                   (quality.sicn[~is_quad], tri_colour, "triangles")],
              np.linspace(low, 1.0, 51))
@@ -245,20 +291,41 @@ def _shade(colours, normals, towards):
     return np.clip(colours * light[:, None], 0.0, 1.0)
 
 
-def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-60.0, seed=0):
+def view_figure(elevation=25.0, azimuth=-60.0):
+    """The mesh view's figure before any data: one borderless, equal-aspect axes with the colour
+    legend and the x / y / z triad (its height is set when the mesh's extent is known)."""
+    from matplotlib.patches import Patch
+
+    right, up, _ = _view_axes(elevation, azimuth)
+    fig = _figure_class()(figsize=(11.0, 6.0))
+    ax = fig.add_axes([0.0, 0.0, 1.0, 1.0])
+    ax.set_axis_off()
+    ax.set_aspect("equal")
+    _axis_triad(ax, right, up)
+    handles = [Patch(color=COLOURS["regular"], label="regular quad"),
+               Patch(color=COLOURS["other"], label="other conforming"),
+               Patch(color=COLOURS["bad"], label="non-conforming"),
+               Patch(color=COLOURS["degenerate"], label="degenerate triangle"),
+               Patch(color=COLOURS["beam"], label="beam")]
+    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
+    return fig, ax, (elevation, azimuth)
+
+
+def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-60.0, seed=0,
+                    figure=None):
     """PNG bytes of an orthographic, painter-sorted view of the mesh and a note saying what is
     drawn. Colours: non-conforming red, degenerate triangles magenta, regular quads green, other
     elements light grey, beams dark blue. Above ``limit`` shells only the non-conforming ones are
     filled, over the edges of a random subsample of the others.
 
-    The projection and depth sort are done in numpy and drawn as one 2D PolyCollection: the
-    same picture as mplot3d's Poly3DCollection, whose per-polygon Python sort is too slow here."""
+    The projection and depth sort are done in numpy and drawn as one 2D path collection: the
+    same picture as mplot3d's Poly3DCollection, whose per-polygon Python sort is too slow here.
+    ``figure``: an unused ``view_figure()`` of the same elevation and azimuth (default: new)."""
     from matplotlib import colors as mcolors
-    from matplotlib.collections import LineCollection
-    from matplotlib.collections import PolyCollection
-    from matplotlib.patches import Patch
 
-    figure_cls = _figure_class()
+    if figure is None or figure[2] != (elevation, azimuth):
+        figure = view_figure(elevation, azimuth)
+    fig, ax, _ = figure
     right, up, towards = _view_axes(elevation, azimuth)
     n_quads = quality.n_quads
     cells = np.zeros((quality.n_elements, 4), dtype=np.int64)
@@ -299,21 +366,19 @@ def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-
     height = float(np.ptp(v_all)) or 1.0
     fig_w = 11.0
     fig_h = float(np.clip(fig_w * height / width, 4.0, 9.0))
-    fig = figure_cls(figsize=(fig_w, fig_h))
-    ax = fig.add_axes([0.0, 0.0, 1.0, 1.0])
-    ax.set_axis_off()
-    ax.set_aspect("equal")
+    fig.set_size_inches(fig_w, fig_h)
     pad = 0.03 * max(width, height)
     ax.set_xlim(u_all.min() - pad, u_all.max() + pad)
     ax.set_ylim(v_all.min() - pad, v_all.max() + pad)
 
+    # The limits are fixed above, so the collections skip the data-limit update (autolim).
     drawn = len(filled) + len(wire)
     linewidth = 0.35 if drawn < 3000 else 0.2 if drawn < 15000 else 0.1
     if len(wire):
         segments = screen[cells[wire]]
-        ax.add_collection(LineCollection(
-            np.concatenate([segments, segments[:, :1]], axis=1), colors="#9a9a9a",
-            linewidths=0.15, zorder=1))
+        ax.add_collection(_collection(np.concatenate([segments, segments[:, :1]], axis=1),
+                                      False, edgecolors="#9a9a9a", linewidths=0.15, zorder=1),
+                          autolim=False)
     if len(filled):
         polygons = cells[filled]
         order = np.argsort(depth[polygons].mean(axis=1), kind="stable")  # far to near
@@ -324,33 +389,228 @@ def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-
         normals[tri] = np.cross(points[tri, 1] - points[tri, 0], points[tri, 2] - points[tri, 0])
         normals = normals / np.maximum(np.linalg.norm(normals, axis=1), 1e-300)[:, None]
         faces = _shade(palette[category[chosen]], normals, towards)
-        ax.add_collection(PolyCollection(screen[polygons], facecolors=faces,
-                                         edgecolors=COLOURS["edge"], linewidths=linewidth,
-                                         zorder=2))
+        ax.add_collection(_collection(screen[polygons], True, facecolors=faces,
+                                      edgecolors=COLOURS["edge"], linewidths=linewidth,
+                                      zorder=2), autolim=False)
     if len(mesh.beams):
-        ax.add_collection(LineCollection(screen[mesh.beams], colors=COLOURS["beam"],
-                                         linewidths=1.2, zorder=3))
-    _axis_triad(ax, right, up)
-    handles = [Patch(color=COLOURS["regular"], label="regular quad"),
-               Patch(color=COLOURS["other"], label="other conforming"),
-               Patch(color=COLOURS["bad"], label="non-conforming"),
-               Patch(color=COLOURS["degenerate"], label="degenerate triangle"),
-               Patch(color=COLOURS["beam"], label="beam")]
-    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
+        ax.add_collection(_collection(screen[mesh.beams], False, edgecolors=COLOURS["beam"],
+                                      linewidths=1.2, zorder=3), autolim=False)
     return _png(fig, dpi=100), note
 
 
 def _axis_triad(ax, right, up):
-    """Small x / y / z arrows in the lower left corner, so the view's orientation is readable."""
+    """Small x / y / z arrows in the lower left corner, so the view's orientation is readable
+    (drawn above the beams, below the legend)."""
     origin = np.array([0.06, 0.08])
     for axis, name in enumerate("xyz"):
         unit = np.zeros(3)
         unit[axis] = 1.0
         d = np.array([unit @ right, unit @ up]) * 0.05
         ax.annotate("", xy=origin + d, xytext=origin, xycoords="axes fraction",
-                    arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.0})
+                    arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.0}, zorder=3.5)
         ax.annotate(name, xy=origin + 1.25 * d, xycoords="axes fraction", fontsize=9,
-                    ha="center", va="center")
+                    ha="center", va="center", zorder=3.5)
+
+
+# --- drawing in a background process ------------------------------------------------------------
+
+RENDER_TIMEOUT = 900.0  # s a background renderer may take before the report is drawn in-process
+_WORKER_CODE = "from freecad_shipmesh.core import report; report.serve()"
+_PACKAGE_ROOT = str(pathlib.Path(__file__).resolve().parents[2])
+
+
+def _prepare_worker():
+    """What the background renderer does while it waits: import matplotlib, lay out the two
+    empty figures and draw each once, so that fonts, text layout, tick objects and the PNG
+    encoder are ready when the mesh comes (0.1 s less at the end of the run for 0.17 s of CPU
+    while the caller meshes; drawing again after the data is added gives the same bytes as a
+    fresh figure)."""
+    histograms = histogram_figure()
+    _png(histograms[0], dpi=90)
+    view = view_figure()
+    _png(view[0], dpi=100)
+    return {"histograms": histograms, "view": view}
+
+
+def serve(stdin=None, stdout=None):
+    """The background renderer's main loop (one job): read a pickled {"mesh", "quality",
+    "options", "render"} from stdin, write a pickled {"view": (png, note) or None,
+    "histograms": png or None} (or {"error": traceback}) to stdout. Nothing else may reach the
+    result stream: the process's own stdout is pointed at its stderr."""
+    import pickle
+    import sys
+    import traceback
+
+    if stdout is None:
+        stdout = os.fdopen(os.dup(1), "wb")
+        os.dup2(2, 1)
+        sys.stdout = sys.stderr
+    stdin = stdin if stdin is not None else sys.stdin.buffer
+    try:
+        figures = _prepare_worker()
+    except Exception:  # noqa: BLE001 - reported to the parent, which then draws in-process
+        figures = None
+    try:
+        job = pickle.load(stdin)
+    except EOFError:  # the run ended without a mesh (bad input, meshing failed)
+        return
+    try:
+        figures = figures or {"histograms": None, "view": None}
+        mesh, quality, options = job["mesh"], job["quality"], job["options"]
+        result = {"view": None, "histograms": None}
+        if quality.n_elements:
+            if job["render"]:
+                result["view"] = render_mesh_png(mesh, quality, figure=figures["view"])
+            result["histograms"] = histograms_png(quality, options, figure=figures["histograms"])
+    except Exception:  # noqa: BLE001 - any failure goes back to the parent as text
+        result = {"error": traceback.format_exc()}
+    pickle.dump(result, stdout, protocol=pickle.HIGHEST_PROTOCOL)
+    stdout.flush()
+
+
+class Renderer:
+    """report.html's two pictures drawn by a separate Python process, so that importing
+    matplotlib (0.6 s CPU), laying out the figures and drawing them run on the other core while
+    the caller refines, meshes and writes its files.
+
+    ``Renderer.start()`` as early as possible (the process imports matplotlib and waits);
+    ``submit(mesh, quality, options, render)`` when the mesh is measured (returns at once: a
+    thread feeds the pipe); ``pictures()`` waits for the PNGs and returns the dict that
+    ``write_report_html(pictures=...)`` takes. When no process was started (``mode`` says
+    why) or it failed (crashed, timed out: ``error`` says how), ``pictures()`` returns None and
+    the report is drawn in-process as before: the pictures are the same bytes either way."""
+
+    def __init__(self, process=None, mode=None):
+        self.process = process
+        self.mode = mode or ("background process" if process is not None else "in-process")
+        self.error = None  # why a started process delivered nothing
+        self._stderr = None
+        self._feeder = None
+        self._result = None
+
+    @classmethod
+    def start(cls):
+        """A renderer process when it can help, else a Renderer whose ``pictures()`` is None
+        (the report is then drawn in-process; ``mode`` says why). It helps wherever this
+        process may use 2 CPUs, even busy ones (measured on G1 with 0, 1 and 2 other CPU-bound
+        jobs on 2 cores: benchmarks/PROFILE.md); on 1 CPU it would only add its own start.
+        SHIPMESH_RENDER_PROCESS=0 switches it off; it is never started when this interpreter
+        is not a plain python (inside FreeCAD's GUI)."""
+        import subprocess
+        import sys
+        import tempfile
+
+        if os.environ.get("SHIPMESH_RENDER_PROCESS", "1") == "0":
+            return cls(mode="in-process (SHIPMESH_RENDER_PROCESS=0)")
+        if not os.path.basename(sys.executable or "").startswith("python"):
+            return cls(mode="in-process ({} is not a python interpreter)".format(
+                sys.executable))
+        try:
+            cpus = len(os.sched_getaffinity(0))
+        except AttributeError:
+            cpus = os.cpu_count() or 1
+        if cpus < 2:
+            return cls(mode="in-process (one CPU)")
+        env = dict(os.environ)
+        env.setdefault("OPENBLAS_NUM_THREADS", "1")  # numpy's BLAS threads would only spin
+        env["PYTHONPATH"] = os.pathsep.join([_PACKAGE_ROOT] + [
+            p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+        stderr = tempfile.TemporaryFile()
+        try:
+            process = subprocess.Popen([sys.executable, "-c", _WORKER_CODE],
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                       stderr=stderr, env=env, close_fds=True)
+        except OSError as exc:
+            stderr.close()
+            return cls(mode="in-process (could not start the renderer: {})".format(exc))
+        renderer = cls(process)
+        renderer._stderr = stderr
+        return renderer
+
+    def submit(self, mesh, quality, options=None, render=True):
+        """Hand the measured mesh to the process (pickled and written by a thread)."""
+        import pickle
+        import threading
+
+        if self.process is None or self._feeder is not None:
+            return
+        job = {"mesh": mesh, "quality": quality, "options": options, "render": bool(render)}
+
+        def feed():
+            try:
+                self.process.stdin.write(pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL))
+                self.process.stdin.close()
+            except (OSError, ValueError, pickle.PicklingError) as exc:
+                self.error = "could not hand the mesh to the renderer: {}".format(exc)
+
+        self._feeder = threading.Thread(target=feed, name="shipmesh-render-feed", daemon=True)
+        self._feeder.start()
+
+    def pictures(self, timeout=RENDER_TIMEOUT):
+        """{"view": (png, note) or None, "histograms": png or None} from the process, or None
+        (``error`` says why) when it did not deliver within ``timeout`` seconds."""
+        import pickle
+        import threading
+
+        if self._result is not None or self.process is None or self._feeder is None:
+            return self._result
+        out = {}
+
+        def read():
+            try:
+                out["data"] = self.process.stdout.read()
+            except (OSError, ValueError) as exc:
+                out["exc"] = exc
+
+        reader = threading.Thread(target=read, name="shipmesh-render-read", daemon=True)
+        reader.start()
+        reader.join(timeout)
+        self._feeder.join(1.0)
+        if reader.is_alive():
+            self.error = "the renderer took more than {:.0f} s".format(timeout)
+            self.close()
+            return None
+        self.process.wait()
+        result = None
+        if out.get("data"):
+            try:
+                result = pickle.loads(out["data"])
+            except (pickle.UnpicklingError, EOFError, ValueError, TypeError) as exc:
+                self.error = "unreadable renderer result: {}".format(exc)
+        if result is None and self.error is None:
+            self.error = "the renderer exited with code {}: {}".format(
+                self.process.returncode, self._stderr_tail())
+        elif result is not None and "error" in result:
+            self.error = "the renderer failed: {}".format(result["error"].strip()[-600:])
+            result = None
+        self._result = result
+        self.close()
+        return result
+
+    def _stderr_tail(self):
+        if self._stderr is None:
+            return ""
+        try:
+            self._stderr.seek(0)
+            return self._stderr.read()[-600:].decode("utf-8", "replace").strip()
+        except (OSError, ValueError):
+            return ""
+
+    def close(self):
+        """Stop the process if it still runs (the run ended without asking for pictures)."""
+        process, self.process = self.process, None
+        if process is not None:
+            if process.poll() is None:
+                process.kill()
+            process.wait()
+            for stream in (process.stdin, process.stdout):
+                try:
+                    stream.close()
+                except (OSError, ValueError):
+                    pass
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
 
 
 # --- HTML ---------------------------------------------------------------------------------------
@@ -498,14 +758,16 @@ def _plate_table(plates):
 
 
 def write_report_html(path, mesh, quality, options=None, timings=None, summary=None, checks=None,
-                      title=None, source=None, reference=None, render=None):
+                      title=None, source=None, reference=None, render=None, pictures=None):
     """Write report.html: indicators beside the targets, checks, mesh view, histograms, defect
     and plate tables, options and timings, all in one file (PNG images inlined as base64).
 
     ``quality`` is ``core.quality.element_quality(mesh)``; ``summary`` and ``checks`` are
     computed when not given. ``reference`` ("G1", "G2", "W1") highlights the matching targets;
     by default it is guessed from ``source`` (the input path). ``render`` (default
-    ``options.render``) switches the mesh view off. Returns the path."""
+    ``options.render``) switches the mesh view off. ``pictures``: what ``Renderer.pictures()``
+    returned for this mesh (the images drawn elsewhere); what it lacks is drawn here. Returns
+    the path."""
     options = options if options is not None else MeshOptions()
     opts = options if isinstance(options, MeshOptions) else None
     if summary is None:
@@ -533,8 +795,9 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
     parts.append(_checks_table(checks))
 
     parts.append("<h2>Mesh</h2>")
+    pictures = pictures or {}
     if draw and quality.n_elements:
-        png, note = render_mesh_png(mesh, quality)
+        png, note = pictures.get("view") or render_mesh_png(mesh, quality)
         parts.append(_img(png, "mesh view"))
         parts.append('<p class="note">{} Orthographic view from elevation 25&deg;, azimuth '
                      "-60&deg;.</p>".format(_e(note)))
@@ -544,7 +807,8 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
 
     parts.append('<h2>Distributions</h2><div class="grid">')
     if quality.n_elements:
-        parts.append(_img(histograms_png(quality, opts), "histograms", 1000))
+        parts.append(_img(pictures.get("histograms") or histograms_png(quality, opts),
+                          "histograms", 1000))
     parts.append("</div>")
 
     parts.append("<h2>Defects: clusters of non-conforming elements</h2>")
