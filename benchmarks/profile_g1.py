@@ -133,6 +133,10 @@ def one_run(input_path, outdir):
             (gmsh.model.mesh, "generate", "mesh: gmsh generate(2)"),
             (mesher, "_extract", "mesh: extract arrays (_extract, incl. SICN)"),
             (mesher, "_sicn", "mesh: getElementQualities (SICN, in _extract)"),
+            (mesher, "both_recombinations", "mesh: both_recombinations (fork, 2 cores)"),
+            (mesher, "retry_recombination", "mesh: retry_recombination (sequential)"),
+            (mesher, "surface_score", "mesh: surface_score calls"),
+            (getattr(refine, "fuse", None), "general_fuse", "refine: fuse.general_fuse"),
             (mesher, "write_msh", "files: mesh.msh (write_msh)"),
             (gmsh.model, "addPhysicalGroup", "files: mesh.msh: addPhysicalGroup calls"),
             (gmsh, "write", "files: mesh.msh: gmsh.write"),
@@ -145,6 +149,8 @@ def one_run(input_path, outdir):
             (gmsh.option, "setNumber", "mesh: option.setNumber calls"),
             (mesher.tempfile, "TemporaryDirectory", "mesh: TemporaryDirectory created"),
             (mesher.Model, "mapped_face", "mesh: Model.mapped_face (all faces)")]:
+        if owner is None or not hasattr(owner, name):  # not in this version of the code
+            continue
         originals.append((owner, name, timers.wrap(owner, name, key)))
     original_import = gmsh.model.occ.importShapes
     originals.append((gmsh.model.occ, "importShapes", original_import))
@@ -164,14 +170,18 @@ def one_run(input_path, outdir):
         with timers.block("refine (total)"):
             refined = refine.refine(d, options)
         timers.add("refine: generalFuse (report's time_fuse)", refined.report["time_fuse"], 0.0)
-        inner = [k for k in timers.wall if k.startswith("refine: ")]
+        inner = [k for k in timers.wall if k.startswith("refine: ") and not (
+            "time_fuse" in k and "refine: fuse.general_fuse" in timers.wall)]
         timers.add("refine: rest (provenance tables, CenterOfMass, BREP string)",
                    timers.wall["refine (total)"] - sum(timers.wall[k] for k in inner),
                    timers.cpu["refine (total)"] - sum(timers.cpu[k] for k in inner))
         occ_calls = time_refine_calls(refined)
         with timers.block("mesh (total)"):
             mesh, info = mesher.mesh_structure(refined, options, keep_model=True)
-        inner = [k for k in timers.wall if k.startswith("mesh: ") and "SICN" not in k]
+        nested = ("SICN", "generate", "surface_score") if (
+            "mesh: both_recombinations (fork, 2 cores)" in timers.wall) else ("SICN",)
+        inner = [k for k in timers.wall if k.startswith("mesh: ")
+                 and not any(n in k for n in nested)]
         timers.add("mesh: rest of mesh_structure (Python between the calls)",
                    timers.wall["mesh (total)"] - sum(timers.wall[k] for k in inner),
                    timers.cpu["mesh (total)"] - sum(timers.cpu[k] for k in inner))
