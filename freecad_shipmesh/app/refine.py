@@ -476,12 +476,6 @@ def junction_lines(faces, min_gap):
     return lines
 
 
-def _near(box, xyz, reach):
-    return (box.XMin - reach <= xyz[0] <= box.XMax + reach
-            and box.YMin - reach <= xyz[1] <= box.YMax + reach
-            and box.ZMin - reach <= xyz[2] <= box.ZMax + reach)
-
-
 def _compound_without(result, face_keys):
     """The fused compound less the faces that fill openings (and what only they held)."""
     faces = [f for f in result.Faces if _key(f) not in face_keys]
@@ -506,6 +500,8 @@ def _repairs(dictionary, rod_ids, result, result_faces, tol):
     if coords is None:
         return repairs
     reach = 10.0 * max(tol, 1e-3)
+    boxes = np.array([(b.XMin, b.YMin, b.ZMin, b.XMax, b.YMax, b.ZMax)
+                      for b in (f.BoundBox for f in result_faces)]).reshape(-1, 6)
     ids = list(dictionary.points)
     xyz_all = np.array([dictionary.points[p] for p in ids]).reshape(-1, 3)
     for vertex, xyz in zip(result.Vertexes, coords):
@@ -519,8 +515,9 @@ def _repairs(dictionary, rod_ids, result, result_faces, tol):
         for end in dictionary.rods[rid].ends:
             xyz = dictionary.points[end]
             probe = Part.Vertex(_vec(xyz))
-            gaps = [f.distToShape(probe)[0] for f in result_faces
-                    if _near(f.BoundBox, xyz, reach)]
+            near = np.flatnonzero(np.all((boxes[:, :3] - reach <= xyz)
+                                         & (xyz <= boxes[:, 3:] + reach), axis=1))
+            gaps = [result_faces[k].distToShape(probe)[0] for k in near]
             gaps = [g for g in gaps if tol < g <= reach]
             if gaps:
                 repairs.append({"kind": "not joined", "rod": rid, "point": end,
