@@ -12,7 +12,6 @@ pictures are drawn here at the end, as before; report.json "renderer" says which
 """
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -343,6 +342,3 @@ def main(argv=None):
     print(os.path.join(args.outdir, "report.html"))
     return EXIT_OK
 
-
-def as_dict(options):
-    return dataclasses.asdict(options)

@@ -7,7 +7,6 @@ the geometric checks are validation.py's.
 """
 
 import json
-import math
 
 import numpy as np
 
@@ -461,6 +460,3 @@ def dump(d, path, native=True):
     with open(path, "w", encoding="utf-8") as handle:
         json.dump(data, handle, indent=1, allow_nan=False)
 
-
-def is_finite_number(value):
-    return isinstance(value, (int, float)) and math.isfinite(value)
