@@ -5,8 +5,8 @@ machines here are shared, so compare ratios within one run.
     /usr/bin/python3 benchmarks/bench_fuse.py [--sizes 3000,12000,48000] [--group-size N]
         [--no-global-above PLATES] [--refine]
 
-The fuse inputs are built the way refine.py builds them: plate faces, web strip lines and
-virtual stiffeners, rods, response points and opening faces (fuse_inputs).
+The fuse inputs are refine.py's own (refine.fuse_inputs): plate faces, web strip lines and
+virtual stiffeners, rods, response points and opening faces.
 """
 
 import argparse
@@ -22,11 +22,8 @@ from freecad_shipmesh.freecad_path import ensure_freecad  # noqa: E402
 
 ensure_freecad()
 
-import Part  # noqa: E402
-
 from freecad_shipmesh.app import fuse  # noqa: E402
 from freecad_shipmesh.app import refine  # noqa: E402
-from freecad_shipmesh.app import shapes  # noqa: E402
 from freecad_shipmesh.core import formats  # noqa: E402
 from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
 from freecad_shipmesh.core.sample import sample_for_elements  # noqa: E402
@@ -36,50 +33,10 @@ REFERENCE = pathlib.Path(os.environ.get("SHIPMESH_REFERENCE", ROOT.parent / "sha
 FILES = {"G1": "GeometryData1.json", "G2": "GeometryData2.json", "W1": "WarpedGeometryData1.json"}
 
 
-def _web_lines(dictionary, plate_ids, faces, options, tol):
-    """Strip lines and virtual stiffeners of refine.WebSplit, and the strip plates they
-    replace; none where refine.py no longer has WebSplit (the fuse is still compared)."""
-    split_class = getattr(refine, "WebSplit", None)
-    is_strip = getattr(refine, "_is_strip", lambda plate: plate.strip_of is not None)
-    if split_class is None or options.web_strips <= 1:
-        return [], set()
-    lines, replaced = [], set()
-    strips = [p for p in dictionary.plates.values() if p.kind == "web" and is_strip(p)]
-    for pid, face in zip(plate_ids, faces):
-        plate = dictionary.plates[pid]
-        if plate.kind != "web" or is_strip(plate) or dictionary.is_warped(plate):
-            continue
-        split = split_class(dictionary, plate, options.web_strips)
-        covered = [p for p in strips
-                   if p.id not in replaced and split.covers(dictionary, p, tol)]
-        if covered:
-            split = split_class(dictionary, plate, options.web_strips, covered_by=covered)
-            replaced.update(split.replaced)
-        for role, edge in split.lines(face):
-            if role != "virtual" or options.virtual_stiffeners:
-                lines.append(edge)
-    return lines, replaced
-
-
 def fuse_inputs(dictionary, options=None):
     """(inputs, tolerance, number of plate faces): the shapes refine.py fuses, in its order."""
-    options = options or MeshOptions()
-    tol = dictionary.tolerance if options.tolerance is None else options.tolerance
-    plate_ids = list(dictionary.plates)
-    faces = [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in plate_ids]
-    lines, replaced = _web_lines(dictionary, plate_ids, faces, options, tol)
-    keep = [k for k, pid in enumerate(plate_ids) if pid not in replaced]
-    faces = [faces[k] for k in keep]
-    holes = []
-    for k in keep:
-        plate = dictionary.plates[plate_ids[k]]
-        frame = dictionary.plate_frame(plate)
-        for opening in plate.openings:
-            edges = [shapes._segment_edge(seg) for seg in opening.segments(frame)]
-            holes.append(Part.Face(Part.Wire(edges)))
-    rods = [shapes.rod_edge(dictionary, rod) for rod in dictionary.rods.values()]
-    vertices = [vertex for _, vertex in shapes.response_vertices(dictionary)]
-    return faces + lines + rods + vertices + holes, tol, len(faces)
+    inputs = refine.fuse_inputs(dictionary, options or MeshOptions())
+    return inputs.shapes(), inputs.tolerance, len(inputs.faces)
 
 
 def timed(function, *args, **kwargs):

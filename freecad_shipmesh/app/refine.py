@@ -235,78 +235,124 @@ def _report_overlaps(face_plates, faces):
             for k, v in sorted(pairs.items(), key=lambda kv: -kv[1])]
 
 
-def refine(dictionary, options=None, progress=None):
-    """Fuse the structure and return a RefinedStructure (BREP plus provenance tables)."""
+class FuseInputs:
+    """The shapes the refinement fuses and what each one stands for, in the fuse's argument
+    order: plate faces, split lines, rods, response points, opening faces (shapes())."""
+
+    def __init__(self, tolerance):
+        self.tolerance = tolerance
+        self.plate_ids = []
+        self.faces = []
+        self.webs = {}  # web plate id -> WebSplit
+        self.lines = []  # (web plate id or None, role, edge)
+        self.replaced = set()
+        self.holes = []  # (name, face)
+        self.rod_ids = []
+        self.rods = []
+        self.point_ids = []
+        self.vertices = []
+
+    def shapes(self):
+        return (self.faces + [e for _, _, e in self.lines] + self.rods + self.vertices
+                + [f for _, f in self.holes])
+
+    def first(self, kind):
+        """Index of the first input of kind "lines", "rods", "points" or "holes"."""
+        counts = {"lines": len(self.faces), "rods": len(self.lines), "points": len(self.rods),
+                  "holes": len(self.vertices)}
+        out = 0
+        for name in ("lines", "rods", "points", "holes"):
+            out += counts[name]
+            if name == kind:
+                return out
+        raise KeyError(kind)
+
+
+def fuse_inputs(dictionary, options=None, say=None):
+    """FuseInputs of a dictionary: plate faces (less the strips a split web replaces), the
+    webs' strip lines and virtual stiffeners, rods, response points and opening faces."""
     options = options or MeshOptions()
     tol = dictionary.tolerance if options.tolerance is None else options.tolerance
-    say = progress or (lambda fraction, message: None)
-    t0 = time.perf_counter()
-    plate_ids = list(dictionary.plates)
-    faces = []
-    for pid in plate_ids:
-        faces.append(shapes.plate_face(dictionary, dictionary.plates[pid]))
-    say(0.15, "{} plate faces built".format(len(faces)))
-    webs = {}
-    lines = []
-    replaced = set()
+    say = say or (lambda fraction, message: None)
+    out = FuseInputs(tol)
+    out.plate_ids = list(dictionary.plates)
+    out.faces = [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in out.plate_ids]
+    say(0.15, "{} plate faces built".format(len(out.faces)))
     if options.web_strips > 1:
         strips = [p for p in dictionary.plates.values() if p.kind == "web" and _is_strip(p)]
-        for pid, face in zip(plate_ids, faces):
+        for pid, face in zip(out.plate_ids, out.faces):
             plate = dictionary.plates[pid]
             if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
                 continue
             split = WebSplit(dictionary, plate, options.web_strips)
-            covered = [p for p in strips if p.id not in replaced and split.covers(dictionary, p,
-                                                                                    tol)]
+            covered = [p for p in strips if p.id not in out.replaced
+                       and split.covers(dictionary, p, tol)]
             if covered:
                 split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
-                replaced.update(split.replaced)
-            webs[pid] = split
+                out.replaced.update(split.replaced)
+            out.webs[pid] = split
             for role, edge in split.lines(face):
                 if role == "virtual" and not options.virtual_stiffeners:
                     continue
-                lines.append((pid, role, edge))
-    if replaced:
-        keep = [k for k, pid in enumerate(plate_ids) if pid not in replaced]
-        plate_ids = [plate_ids[k] for k in keep]
-        faces = [faces[k] for k in keep]
-    holes = []
-    for pid in plate_ids:
+                out.lines.append((pid, role, edge))
+    if out.replaced:
+        keep = [k for k, pid in enumerate(out.plate_ids) if pid not in out.replaced]
+        out.plate_ids = [out.plate_ids[k] for k in keep]
+        out.faces = [out.faces[k] for k in keep]
+    for pid in out.plate_ids:
         plate = dictionary.plates[pid]
         frame = dictionary.plate_frame(plate)
         for k, opening in enumerate(plate.openings):
             wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
-            holes.append(("{} opening {}".format(pid, k + 1), Part.Face(wire)))
-    rod_ids = list(dictionary.rods)
-    rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in rod_ids]
-    point_ids = list(dictionary.response_points)
-    vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in point_ids]
+            out.holes.append(("{} opening {}".format(pid, k + 1), Part.Face(wire)))
+    out.rod_ids = list(dictionary.rods)
+    out.rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in out.rod_ids]
+    out.point_ids = list(dictionary.response_points)
+    out.vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in out.point_ids]
+    return out
+
+
+def fuse_all(inputs, options, min_size, say=None):
+    """(result, pieces, alignment rounds): the general fuse of the inputs, repeated with the
+    lines that align T-junctions (options.align_junctions) added to inputs.lines."""
+    say = say or (lambda fraction, message: None)
+    align_rounds = 0
+    while True:
+        try:
+            result, pieces = fuse.general_fuse(inputs.shapes(), inputs.tolerance)
+        except Part.OCCError as exc:
+            raise DictionaryError("the general fuse failed: {}".format(exc)) from None
+        if not options.align_junctions or align_rounds >= MAX_ALIGN_ROUNDS:
+            return result, pieces, align_rounds
+        first_hole = inputs.first("holes")
+        hole_keys = {_key(f) for k in range(len(inputs.holes))
+                     for piece in pieces[first_hole + k] for f in piece.Faces}
+        new = junction_lines([f for f in result.Faces if _key(f) not in hole_keys],
+                             ALIGN_GAP_FRACTION * min_size)
+        if not new:
+            return result, pieces, align_rounds
+        inputs.lines += [(None, "align", edge) for edge in new]
+        align_rounds += 1
+        say(0.3 + 0.1 * align_rounds, "round {}: {} lines align T-junctions across "
+            "rectangular faces".format(align_rounds, len(new)))
+
+
+def refine(dictionary, options=None, progress=None):
+    """Fuse the structure and return a RefinedStructure (BREP plus provenance tables)."""
+    options = options or MeshOptions()
+    say = progress or (lambda fraction, message: None)
+    t0 = time.perf_counter()
+    inputs = fuse_inputs(dictionary, options, say)
+    tol = inputs.tolerance
+    plate_ids, faces, lines, rods = inputs.plate_ids, inputs.faces, inputs.lines, inputs.rods
+    rod_ids, point_ids, holes, webs = inputs.rod_ids, inputs.point_ids, inputs.holes, inputs.webs
     if not faces:
         raise DictionaryError("nothing to mesh: the dictionary has no plates")
     min_size, max_size = sizing(dictionary, webs, options)
     say(0.25, "fusing {} plates, {} split lines, {} rods, {} response points (tolerance {} mm)"
-        .format(len(faces), len(lines), len(rods), len(vertices), tol))
+        .format(len(faces), len(lines), len(rods), len(inputs.vertices), tol))
     t_fuse = time.perf_counter()
-    align_rounds = 0
-    while True:
-        inputs = faces + [e for _, _, e in lines] + rods + vertices + [f for _, f in holes]
-        try:
-            result, pieces = fuse.general_fuse(inputs, tol)
-        except Part.OCCError as exc:
-            raise DictionaryError("the general fuse failed: {}".format(exc)) from None
-        if not options.align_junctions or align_rounds >= MAX_ALIGN_ROUNDS:
-            break
-        first_hole = len(faces) + len(lines) + len(rods) + len(vertices)
-        hole_keys = {_key(f) for k in range(len(holes)) for piece in pieces[first_hole + k]
-                     for f in piece.Faces}
-        new = junction_lines([f for f in result.Faces if _key(f) not in hole_keys],
-                             ALIGN_GAP_FRACTION * min_size)
-        if not new:
-            break
-        lines += [(None, "align", edge) for edge in new]
-        align_rounds += 1
-        say(0.3 + 0.1 * align_rounds, "round {}: {} lines align T-junctions across "
-            "rectangular faces".format(align_rounds, len(new)))
+    result, pieces, align_rounds = fuse_all(inputs, options, min_size, say)
     t_fuse = time.perf_counter() - t_fuse
     say(0.8, "fused in {:.2f} s".format(t_fuse))
     n_f, n_l, n_r = len(faces), len(lines), len(rods)
@@ -366,7 +412,7 @@ def refine(dictionary, options=None, progress=None):
                 pid, [round(float(c), 3) for c in dictionary.response_points[pid]]))
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
-    repairs = _repairs(dictionary, rod_ids, result, result_faces, tol)
+    found = repairs(dictionary, rod_ids, result, result_faces, tol)
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -378,10 +424,10 @@ def refine(dictionary, options=None, progress=None):
         "virtual_stiffeners": sum(1 for _, role, _ in lines if role == "virtual"),
         "alignment_lines": sum(1 for _, role, _ in lines if role == "align"),
         "alignment_rounds": align_rounds,
-        "strips_replaced": sorted(replaced),
+        "strips_replaced": sorted(inputs.replaced),
         "opening_regions_removed": len(in_opening),
         "overlaps": _report_overlaps(face_plates, result_faces),
-        "repairs": repairs,
+        "repairs": found,
         "imprinted_points": imprinted,
         "area_input": float(sum(f.Area for f in faces)),
         "area_refined": float(sum(f.Area for f in result_faces)),
@@ -391,7 +437,7 @@ def refine(dictionary, options=None, progress=None):
         "time_total": time.perf_counter() - t0,
     }
     say(1.0, "refined: {} faces, {} edges, {} overlaps, {} repairs".format(
-        len(result_faces), len(result_edges), len(report["overlaps"]), len(repairs)))
+        len(result_faces), len(result_edges), len(report["overlaps"]), len(found)))
     return RefinedStructure(
         brep=result.exportBrepToString(),
         face_plate=[owners[0] for owners in face_plates],
@@ -492,7 +538,7 @@ def _compound_without(result, face_keys):
     return Part.Compound(faces + loose)
 
 
-def _repairs(dictionary, rod_ids, result, result_faces, tol):
+def repairs(dictionary, rod_ids, result, result_faces, tol):
     """Rod ends and plate corners that the fuzzy fuse moved (joined), and rod ends left short of
     a plate by more than the tolerance but less than ten times it (not joined: reported)."""
     repairs = []

@@ -12,8 +12,8 @@ import FreeCAD  # noqa: E402
 import Part  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
-from benchmarks.bench_fuse import fuse_inputs  # noqa: E402
 from freecad_shipmesh.app import fuse  # noqa: E402
+from freecad_shipmesh.app import refine  # noqa: E402
 from freecad_shipmesh.core.sample import sample_for_elements  # noqa: E402
 
 MATCH = 1e-3  # mm: a sub-shape of one result matches one of the other this close
@@ -142,6 +142,12 @@ def grid_model(n=6, size=1000.0, height=400.0):
     hole = Part.Face(Part.Wire(Part.Circle(v(0.5 * size, 0, -0.5 * height), v(0, 1, 0),
                                            100.0).toShape()))
     return faces + edges + vertices + [hole]
+
+
+def fuse_inputs(dictionary):
+    """(shapes, tolerance, plates): what refine.py fuses, in its order."""
+    inputs = refine.fuse_inputs(dictionary)
+    return inputs.shapes(), inputs.tolerance, len(inputs.faces)
 
 
 def both(inputs, tol, group_size):
