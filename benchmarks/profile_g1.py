@@ -113,6 +113,7 @@ def one_run(input_path, outdir):
 
     from freecad_shipmesh.app import pipeline
     from freecad_shipmesh.app import refine
+    from freecad_shipmesh.core import exports
     from freecad_shipmesh.core import mesher
     from freecad_shipmesh.core import quality
     from freecad_shipmesh.core import report
@@ -137,7 +138,7 @@ def one_run(input_path, outdir):
             (mesher, "retry_recombination", "mesh: retry_recombination (sequential)"),
             (mesher, "surface_score", "mesh: surface_score calls"),
             (getattr(refine, "fuse", None), "general_fuse", "refine: fuse.general_fuse"),
-            (mesher, "write_msh", "files: mesh.msh (write_msh)"),
+            (exports, "write_gmsh", "files: mesh.msh (exports.write_gmsh)"),
             (gmsh.model, "addPhysicalGroup", "files: mesh.msh: addPhysicalGroup calls"),
             (gmsh, "write", "files: mesh.msh: gmsh.write"),
             (gmsh, "initialize", "mesh: gmsh.initialize"),
@@ -187,7 +188,7 @@ def one_run(input_path, outdir):
                    timers.cpu["mesh (total)"] - sum(timers.cpu[k] for k in inner))
         model = mesher._LAST_MODEL["model"]
         gmsh_calls = time_model_calls(gmsh, model)
-        mesher.write_msh(os.path.join(outdir, "mesh.msh"))
+        exports.write_gmsh(mesh, os.path.join(outdir, "mesh.msh"))
         with timers.block("quality: element_quality"):
             elements = quality.element_quality(mesh, options)
         with timers.block("quality: summary (plates, defects)"):

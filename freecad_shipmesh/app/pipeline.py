@@ -92,6 +92,7 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     quality as soon as they exist, so it draws while mesh.msh is written and the summary and
     conformity checks are computed. The timings keep their meaning: "mesh" includes writing
     mesh.msh, "quality" the element measures, summary and checks."""
+    from ..core import exports
     from ..core import mesher
     from ..core import quality
     from . import refine
@@ -103,8 +104,7 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     timings["refine"] = time.perf_counter() - t
     t = time.perf_counter()
     write_msh = outdir is not None and "msh" in formats_out
-    mesh, info = mesher.mesh_structure(refined, options, progress.stage("mesh"),
-                                       keep_model=write_msh)
+    mesh, info = mesher.mesh_structure(refined, options, progress.stage("mesh"))
     timings["mesh"] = time.perf_counter() - t
     say = progress.stage("quality")
     t = time.perf_counter()
@@ -114,7 +114,7 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     timings["quality"] = time.perf_counter() - t
     if write_msh:
         t = time.perf_counter()
-        mesher.write_msh(os.path.join(outdir, "mesh.msh"))
+        exports.write_gmsh(mesh, os.path.join(outdir, "mesh.msh"))
         timings["mesh"] += time.perf_counter() - t
     t = time.perf_counter()
     summary = quality.summary(mesh, elements, options)

@@ -17,7 +17,7 @@ What the writers assume, where the element dictionary is silent (each is reporte
 Public API:
 - ``export(mesh, path, format=None, dictionary=None, **options)`` -> summary dict
 - ``write_nastran(mesh, path, dictionary=None, ...)``, ``write_inp(mesh, path, ...)``,
-  ``write_gmsh(mesh, path, ...)`` (``.msh`` 4.1 or ``.unv``, written by Gmsh itself)
+  ``write_gmsh(mesh, path, ...)`` (``.msh`` 4.1 formatted here, ``.unv`` written by Gmsh)
 - ``solver_model(mesh, dictionary=None, ...)`` -> ``SolverModel``: thickness groups, sections
   and beam orientations, shared by the writers and by app.fem_export
 - ``LinearStep``: an optional static step (clamped nodes, uniform pressure, nodal forces) that
@@ -643,40 +643,183 @@ def _write_step(f, mesh, model, step, plate_names):
 
 
 # ----------------------------------------------------------------------------------------------
-# Gmsh .msh and .unv through Gmsh's own writers
+# Gmsh .msh (written here) and .unv (through Gmsh's own writer)
 
 
 def write_gmsh(mesh, path, dictionary=None, format=None, default_thickness=DEFAULT_THICKNESS,
                default_section=None):
-    """Gmsh .msh 4.1 or I-deas .unv, written by Gmsh from a discrete model built from the
-    arrays: one discrete surface and physical group (P_<plate id>) per plate, one discrete curve
-    and physical group (R_<rod id>) per rod; physical tags are plates 1..P, rods P+1..P+R.
-    Node and element ids are the module's numbering.
-    A node in no element is not written (Gmsh saves only what physical groups hold)."""
-    import gmsh
+    """Gmsh .msh 4.1 (ASCII, first order) or I-deas .unv of the mesh: one surface entity and
+    physical group (P_<plate id>) per plate, one curve entity and physical group (R_<rod id>)
+    per rod; physical tags are plates 1..P, rods P+1..P+R (unique over dimensions: .unv numbers
+    groups globally). Node and element ids are the module's numbering. Each node is stored on
+    the first plate using it, else on the first rod; a node in no element is not written.
 
+    The .msh file is formatted here from the arrays, byte for byte what Gmsh 4.15 writes for
+    the discrete model of ``_write_through_gmsh`` (building that model took 40 s of a 130,000
+    element run, benchmarks/PROFILE.md R4). The .unv file is still written by Gmsh from it."""
     started = time.perf_counter()
     kind = FORMAT_ALIASES.get((format or os.path.splitext(str(path))[1].lstrip(".")).lower())
     if kind not in ("msh", "unv"):
         raise ValueError("write_gmsh writes .msh or .unv, not {!r}".format(path))
     model = solver_model(mesh, dictionary, default_thickness, default_section)
-    n_quads, n_tris = len(mesh.quads), len(mesh.triangles)
-    n_shells = n_quads + n_tris
-    n_nodes = len(mesh.nodes)
-    # each node is stored on the first plate (else rod) that uses it
-    big = np.iinfo(np.int64).max
-    plate_owner = np.full(n_nodes, big, dtype=np.int64)
-    if n_quads:
-        np.minimum.at(plate_owner, mesh.quads.ravel(), np.repeat(mesh.quad_plate, 4))
-    if n_tris:
-        np.minimum.at(plate_owner, mesh.triangles.ravel(), np.repeat(mesh.triangle_plate, 3))
-    rod_owner = np.full(n_nodes, big, dtype=np.int64)
-    if len(mesh.beams):
-        np.minimum.at(rod_owner, mesh.beams.ravel(), np.repeat(mesh.beam_rod, 2))
-    plate_names = set_names("P_", mesh.plate_ids)
-    rod_names = set_names("R_", mesh.rod_ids)
-    orphans = int(np.sum((plate_owner == big) & (rod_owner == big)))
+    layout = _GmshLayout(mesh)
+    if kind == "msh":
+        _write_msh41(mesh, path, layout)
+    else:
+        _write_through_gmsh(mesh, path, layout)
+    return _summary(kind, path, mesh, model, started, orphan_nodes=layout.orphans,
+                    plate_groups=int(np.count_nonzero(layout.plate_used)),
+                    rod_groups=int(np.count_nonzero(layout.rod_used)))
 
+
+class _GmshLayout:
+    """Which entity holds each node and element, shared by both writers so that they agree.
+
+    The quads, triangles and owned nodes of a plate, the beams and owned nodes of a rod, are
+    slices of stable sorts: ascending within every entity, found without a scan per entity."""
+
+    def __init__(self, mesh):
+        n_nodes, n_plates, n_rods = len(mesh.nodes), len(mesh.plate_ids), len(mesh.rod_ids)
+        self.plate_names = set_names("P_", mesh.plate_ids)
+        self.rod_names = set_names("R_", mesh.rod_ids)
+        self.quad_order, self.quad_bounds = _groups(mesh.quad_plate, n_plates)
+        self.tri_order, self.tri_bounds = _groups(mesh.triangle_plate, n_plates)
+        self.beam_order, self.beam_bounds = _groups(mesh.beam_rod, n_rods)
+        self.plate_used = (np.diff(self.quad_bounds) + np.diff(self.tri_bounds)) > 0
+        self.rod_used = np.diff(self.beam_bounds) > 0
+        # each node on the first plate that uses it, else on the first rod that does
+        plate_owner = _first_owner(
+            n_nodes, [mesh.quads, mesh.triangles], [mesh.quad_plate, mesh.triangle_plate])
+        rod_owner = _first_owner(n_nodes, [mesh.beams], [mesh.beam_rod])
+        rod_owner[plate_owner >= 0] = -1
+        self.plate_node_order, self.plate_node_bounds = _groups(plate_owner, n_plates)
+        self.rod_node_order, self.rod_node_bounds = _groups(rod_owner, n_rods)
+        self.orphans = int(np.count_nonzero((plate_owner < 0) & (rod_owner < 0)))
+
+    def plate_nodes(self, i):
+        return self.plate_node_order[self.plate_node_bounds[i]:self.plate_node_bounds[i + 1]]
+
+    def rod_nodes(self, i):
+        return self.rod_node_order[self.rod_node_bounds[i]:self.rod_node_bounds[i + 1]]
+
+    def plate_quads(self, i):
+        return self.quad_order[self.quad_bounds[i]:self.quad_bounds[i + 1]]
+
+    def plate_triangles(self, i):
+        return self.tri_order[self.tri_bounds[i]:self.tri_bounds[i + 1]]
+
+    def rod_beams(self, i):
+        return self.beam_order[self.beam_bounds[i]:self.beam_bounds[i + 1]]
+
+
+def _groups(label, n_groups):
+    """Indices sorted by label (stable: ascending within a group) and the n_groups + 1 bounds
+    of each group in them; negative labels belong to no group."""
+    label = np.asarray(label, dtype=np.int64)
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(n_groups + 1))
+    return order[bounds[0]:], bounds - bounds[0]
+
+
+def _first_owner(n_nodes, connectivities, labels):
+    """Lowest label of the elements using each node, -1 for nodes no element uses."""
+    nodes = np.concatenate([np.asarray(c, dtype=np.int64).ravel() for c in connectivities])
+    label = np.concatenate([np.repeat(np.asarray(lab, dtype=np.int64), np.shape(c)[1])
+                            for c, lab in zip(connectivities, labels)])
+    owner = np.full(n_nodes, -1, dtype=np.int64)
+    if len(nodes):
+        order = np.argsort(label, kind="stable")
+        used, first = np.unique(nodes[order], return_index=True)
+        owner[used] = label[order][first]
+    return owner
+
+
+def _write_msh41(mesh, path, layout):
+    """ASCII MSH 4.1 as Gmsh 4.15 writes the discrete model of ``_write_through_gmsh``: its
+    physical names, entities (bounding boxes of their elements' nodes), nodes and elements in
+    the same blocks and order, every block formatted in one operation."""
+    n_shells = mesh.n_shells
+    n_plates = len(mesh.plate_ids)
+    nodes = mesh.nodes
+    rods = np.flatnonzero(layout.rod_used)
+    plates = np.flatnonzero(layout.plate_used)
+    out = ["$MeshFormat\n4.1 0 8\n$EndMeshFormat\n"]
+    if len(rods) or len(plates):
+        names = ['1 {} "{}"\n'.format(n_plates + i + 1, layout.rod_names[i]) for i in rods]
+        names += ['2 {} "{}"\n'.format(i + 1, layout.plate_names[i]) for i in plates]
+        out.append("$PhysicalNames\n{}\n{}$EndPhysicalNames\n".format(len(names),
+                                                                      "".join(names)))
+    # entities: tag, bounding box, its physical group, no boundary
+    out.append("$Entities\n0 {} {} 0\n".format(len(rods), len(plates)))
+    rod_box = _boxes(nodes, [mesh.beams], [mesh.beam_rod], rods)
+    plate_box = _boxes(nodes, [mesh.quads, mesh.triangles],
+                       [mesh.quad_plate, mesh.triangle_plate], plates)
+    out.append(_records("%d " + "%.16g " * 6 + "1 %d 0 \n",
+                        [rods + 1] + list(rod_box.T) + [n_plates + rods + 1]))
+    out.append(_records("%d " + "%.16g " * 6 + "1 %d 0 \n",
+                        [plates + 1] + list(plate_box.T) + [plates + 1]))
+    out.append("$EndEntities\n")
+    # nodes: a block per entity (curves, then surfaces), tags then coordinates
+    blocks = [(1, i, layout.rod_nodes(i)) for i in rods]
+    blocks += [(2, i, layout.plate_nodes(i)) for i in plates]
+    written = np.concatenate([b[2] for b in blocks]) if blocks else np.zeros(0, np.int64)
+    if len(written):  # Gmsh leaves the section out when no node is saved
+        out.append("$Nodes\n{} {} {} {}\n".format(len(blocks), len(written),
+                                                  written.min() + 1, written.max() + 1))
+        for dim, i, members in blocks:
+            out.append("{} {} 0 {}\n".format(dim, i + 1, len(members)))
+            out.append(_rows("%d\n", (members + 1)[:, None]))
+            out.append(_rows("%.16g %.16g %.16g\n", nodes[members]))
+        out.append("$EndNodes\n")
+    # elements: per entity, one block per type in type order (lines 1, triangles 2, quads 3)
+    first_beam = n_shells + 1
+    elements = [(1, i, 1, layout.rod_beams(i) + first_beam, mesh.beams[layout.rod_beams(i)])
+                for i in rods]
+    for i in plates:
+        tris, quads = layout.plate_triangles(i), layout.plate_quads(i)
+        if len(tris):
+            elements.append((2, i, 2, tris + len(mesh.quads) + 1, mesh.triangles[tris]))
+        if len(quads):
+            elements.append((2, i, 3, quads + 1, mesh.quads[quads]))
+    if elements:
+        n_elements = len(mesh.quads) + len(mesh.triangles) + len(mesh.beams)
+        ids = np.concatenate([e[3] for e in elements])
+        out.append("$Elements\n{} {} {} {}\n".format(len(elements), n_elements, ids.min(),
+                                                     ids.max()))
+        for dim, i, gtype, tags, conn in elements:
+            out.append("{} {} {} {}\n".format(dim, i + 1, gtype, len(tags)))
+            out.append(_rows("%d " * (conn.shape[1] + 1) + "\n",
+                             np.column_stack([tags, conn + 1])))
+        out.append("$EndElements\n")
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.writelines(out)
+
+
+def _boxes(nodes, connectivities, labels, entities):
+    """(len(entities), 6) min and max corners of the nodes of each entity's elements, after
+    the centre-and-scale round trip Gmsh's writer applies (SBoundingBox3d *= 1): the same
+    doubles to the last bit."""
+    if not len(entities):
+        return np.zeros((0, 6))
+    used = np.concatenate([np.asarray(c, dtype=np.int64).ravel() for c in connectivities])
+    label = np.concatenate([np.repeat(np.asarray(lab, dtype=np.int64), np.shape(c)[1])
+                            for c, lab in zip(connectivities, labels)])
+    order = np.argsort(label, kind="stable")
+    xyz = nodes[used[order]]
+    starts = np.searchsorted(label[order], entities)
+    low = np.minimum.reduceat(xyz, starts, axis=0)
+    high = np.maximum.reduceat(xyz, starts, axis=0)
+    centre = (low + high) * 0.5
+    return np.hstack([(low - centre) * 1.0 + centre, (high - centre) * 1.0 + centre])
+
+
+def _write_through_gmsh(mesh, path, layout=None):
+    """Build the discrete Gmsh model of the mesh and let Gmsh write it (.unv, or .msh as the
+    reference the direct writer is tested against). An open Gmsh session is left as found."""
+    import gmsh
+
+    layout = layout or _GmshLayout(mesh)
+    n_quads = len(mesh.quads)
     was_initialized = gmsh.isInitialized()
     if not was_initialized:
         gmsh.initialize(readConfigFiles=False)
@@ -693,46 +836,36 @@ def write_gmsh(mesh, path, dictionary=None, format=None, default_thickness=DEFAU
             except Exception:  # an option this Gmsh version does not know
                 saved.pop(option, None)
         gmsh.model.add(name)
-        shell_ids = np.arange(1, n_shells + 1)
-        shell_nodes = [mesh.quads, mesh.triangles]
-        shell_plates = [mesh.quad_plate, mesh.triangle_plate]
-        shell_offsets = [0, n_quads]
-        for i, pname in enumerate(plate_names):
-            tag = i + 1
-            types, tags, conns = [], [], []
-            for gtype, conn, plates, offset in zip((3, 2), shell_nodes, shell_plates,
-                                                   shell_offsets):
-                sel = np.flatnonzero(plates == i)
-                if len(sel):
-                    types.append(gtype)
-                    tags.append(shell_ids[sel + offset].tolist())
-                    conns.append((conn[sel] + 1).ravel().tolist())
-            owned = np.flatnonzero(plate_owner == i)
-            if not types and not len(owned):
-                continue
+        for i in np.flatnonzero(layout.plate_used):
+            tag = int(i) + 1
             gmsh.model.addDiscreteEntity(2, tag)
+            owned = layout.plate_nodes(i)
             if len(owned):
                 gmsh.model.mesh.addNodes(2, tag, (owned + 1).tolist(),
                                          mesh.nodes[owned].ravel().tolist())
-            if types:
-                gmsh.model.mesh.addElements(2, tag, types, tags, conns)
-                gmsh.model.addPhysicalGroup(2, [tag], tag, name=pname)
-        first_beam = n_shells + 1
-        for i, rname in enumerate(rod_names):
-            tag = i + 1
-            sel = np.flatnonzero(mesh.beam_rod == i)
-            owned = np.flatnonzero((rod_owner == i) & (plate_owner == big))
-            if not len(sel) and not len(owned):
-                continue
+            types, tags, conns = [], [], []
+            for gtype, sel, conn, offset in ((3, layout.plate_quads(i), mesh.quads, 0),
+                                             (2, layout.plate_triangles(i), mesh.triangles,
+                                              n_quads)):
+                if len(sel):
+                    types.append(gtype)
+                    tags.append((sel + offset + 1).tolist())
+                    conns.append((conn[sel] + 1).ravel().tolist())
+            gmsh.model.mesh.addElements(2, tag, types, tags, conns)
+            gmsh.model.addPhysicalGroup(2, [tag], tag, name=layout.plate_names[i])
+        first_beam = mesh.n_shells + 1
+        for i in np.flatnonzero(layout.rod_used):
+            tag = int(i) + 1
             gmsh.model.addDiscreteEntity(1, tag)
+            owned = layout.rod_nodes(i)
             if len(owned):
                 gmsh.model.mesh.addNodes(1, tag, (owned + 1).tolist(),
                                          mesh.nodes[owned].ravel().tolist())
-            if len(sel):
-                gmsh.model.mesh.addElements(1, tag, [1], [(sel + first_beam).tolist()],
-                                            [(mesh.beams[sel] + 1).ravel().tolist()])
-                # physical tags unique over dimensions: .unv numbers groups globally
-                gmsh.model.addPhysicalGroup(1, [tag], len(plate_names) + tag, name=rname)
+            sel = layout.rod_beams(i)
+            gmsh.model.mesh.addElements(1, tag, [1], [(sel + first_beam).tolist()],
+                                        [(mesh.beams[sel] + 1).ravel().tolist()])
+            gmsh.model.addPhysicalGroup(1, [tag], len(mesh.plate_ids) + tag,
+                                        name=layout.rod_names[i])
         gmsh.write(str(path))
     finally:
         try:
@@ -746,8 +879,3 @@ def write_gmsh(mesh, path, dictionary=None, format=None, default_thickness=DEFAU
             gmsh.finalize()
         elif previous_model:
             gmsh.model.setCurrent(previous_model)
-    return _summary(kind, path, mesh, model, started, orphan_nodes=orphans,
-                    plate_groups=int(np.count_nonzero(np.bincount(
-                        model.shell_plate, minlength=len(mesh.plate_ids)))),
-                    rod_groups=int(np.count_nonzero(np.bincount(
-                        mesh.beam_rod, minlength=len(mesh.rod_ids)))))

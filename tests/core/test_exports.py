@@ -385,19 +385,203 @@ def test_gmsh_formats_read_back(panel, tmp_path, ext):
         gmsh.finalize()
 
 
-def test_gmsh_writer_leaves_an_open_session_alone(panel, tmp_path):
+@pytest.mark.parametrize("ext", ["msh", "unv"])
+def test_gmsh_writer_leaves_an_open_session_alone(panel, tmp_path, ext):
     gmsh.initialize(readConfigFiles=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("mine")
         gmsh.model.occ.addBox(0, 0, 0, 1, 1, 1)
         gmsh.model.occ.synchronize()
-        exports.write_gmsh(panel, tmp_path / "panel.msh")
+        exports.write_gmsh(panel, tmp_path / ("panel." + ext))
         assert gmsh.model.getCurrent() == "mine"
         assert len(gmsh.model.getEntities(3)) == 1
         assert gmsh.option.getNumber("General.Terminal") == 0
     finally:
         gmsh.finalize()
+
+
+def awkward_mesh():
+    """Every case the .msh node and group rules have to get right: a plate with quads and
+    triangles, plates and rods with no elements (between used ones), a pillar rod on nodes no
+    plate uses, a rod on nodes only a later plate uses, an orphan node, shells interleaved
+    across plates, coordinates of very different magnitudes with -0.0 and 1/3."""
+    rng = np.random.default_rng(7)
+    n = 40
+    nodes = rng.normal(size=(n, 3)) * rng.choice([1e-3, 1.0, 1e3, 1e7], size=(n, 3))
+    nodes[0] = [-0.0, 0.0, 1e-300]
+    nodes[1] = [0.1, 1.0 / 3.0, -2.5e-17]
+    quads = rng.integers(0, 30, size=(24, 4))
+    triangles = rng.integers(0, 30, size=(12, 3))
+    triangles[0] = [30, 31, 32]  # nodes only plate 4 uses
+    beams = np.array([[36, 37], [37, 38], [30, 31], [2, 3], [31, 32]])  # 36-38: a pillar
+    quad_plate = np.tile([0, 2, 3, 2, 6, 0], 4)
+    triangle_plate = np.array([4, 2, 6, 2, 4, 6, 2, 2, 4, 6, 6, 2])
+    beam_rod = np.array([3, 3, 1, 4, 1])  # node 39: in no element
+    n_plates, n_rods = 7, 5
+    return ShellMesh(nodes=nodes, quads=quads, triangles=triangles, beams=beams,
+                     quad_plate=quad_plate, triangle_plate=triangle_plate, beam_rod=beam_rod,
+                     plate_ids=["p{}".format(i) for i in range(n_plates)],
+                     plate_kind=["plate"] * n_plates, plate_thickness=np.ones(n_plates),
+                     rod_ids=["r-{}".format(i) for i in range(n_rods)],
+                     rod_kind=["edge"] * n_rods)
+
+
+def read_msh(path):
+    """What gmsh.open reads from a file: nodes and elements by tag, physical groups with their
+    names and entities, and the nodes and elements of every entity."""
+    gmsh.initialize(readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.open(str(path))
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        order = np.argsort(tags)
+        out = {"node_tags": tags[order], "coords": coords.reshape(-1, 3)[order], "elements": {},
+               "groups": {}, "entities": {}}
+        for gtype in (1, 2, 3):
+            etags, conn = gmsh.model.mesh.getElementsByType(gtype)
+            order = np.argsort(etags)
+            out["elements"][gtype] = (etags[order], conn.reshape(len(etags), -1)[order])
+        for dim, tag in gmsh.model.getPhysicalGroups():
+            out["groups"][dim, tag] = (gmsh.model.getPhysicalName(dim, tag), sorted(
+                gmsh.model.getEntitiesForPhysicalGroup(dim, tag).tolist()))
+        for dim, tag in gmsh.model.getEntities():
+            node_tags = gmsh.model.mesh.getNodes(dim, tag)[0]
+            types, etags, _ = gmsh.model.mesh.getElements(dim, tag)
+            out["entities"][dim, tag] = (node_tags.tolist(), {
+                int(t): e.tolist() for t, e in zip(types, etags)})
+        return out
+    finally:
+        gmsh.finalize()
+
+
+def assert_same_msh(a, b):
+    np.testing.assert_array_equal(a["node_tags"], b["node_tags"])
+    np.testing.assert_array_equal(a["coords"], b["coords"])
+    assert a["elements"].keys() == b["elements"].keys()
+    for gtype in a["elements"]:
+        np.testing.assert_array_equal(a["elements"][gtype][0], b["elements"][gtype][0])
+        np.testing.assert_array_equal(a["elements"][gtype][1], b["elements"][gtype][1])
+    assert a["groups"] == b["groups"]
+    assert a["entities"] == b["entities"]
+
+
+@pytest.mark.parametrize("which", ["panel", "awkward"])
+def test_msh_reads_back_as_gmsh_writes_it(panel, tmp_path, which):
+    """The direct .msh writer against Gmsh's writer of the discrete model (the old path, still
+    what writes .unv), through gmsh.open; then against the arrays themselves."""
+    mesh = panel if which == "panel" else awkward_mesh()
+    exports._write_through_gmsh(mesh, tmp_path / "gmsh.msh")
+    summary = exports.write_gmsh(mesh, tmp_path / "direct.msh")
+    ours = read_msh(tmp_path / "direct.msh")
+    assert_same_msh(ours, read_msh(tmp_path / "gmsh.msh"))
+
+    used = np.unique(np.concatenate([mesh.quads.ravel(), mesh.triangles.ravel(),
+                                     mesh.beams.ravel()]))
+    assert summary["orphan_nodes"] == len(mesh.nodes) - len(used)
+    np.testing.assert_array_equal(ours["node_tags"], used + 1)
+    np.testing.assert_allclose(ours["coords"], mesh.nodes[used], rtol=1e-15, atol=1e-300)
+    n_quads, n_shells = len(mesh.quads), mesh.n_shells
+    for gtype, ids, conn in ((3, np.arange(1, n_quads + 1), mesh.quads),
+                             (2, np.arange(n_quads + 1, n_shells + 1), mesh.triangles),
+                             (1, np.arange(n_shells + 1, n_shells + len(mesh.beams) + 1),
+                              mesh.beams)):
+        np.testing.assert_array_equal(ours["elements"][gtype][0], ids)
+        np.testing.assert_array_equal(ours["elements"][gtype][1], conn + 1)
+    # a group per plate and per rod with elements, tags plates 1..P then rods P+1..P+R
+    n_plates = len(mesh.plate_ids)
+    plates = np.unique(np.concatenate([mesh.quad_plate, mesh.triangle_plate]))
+    rods = np.unique(mesh.beam_rod)
+    expected = {(2, int(i) + 1): ("P_" + mesh.plate_ids[i], [int(i) + 1]) for i in plates}
+    expected.update({(1, n_plates + int(i) + 1): (
+        "R_" + mesh.rod_ids[i].replace("-", "_"), [int(i) + 1]) for i in rods})
+    assert ours["groups"] == expected
+    assert summary["plate_groups"] == len(plates) and summary["rod_groups"] == len(rods)
+    # each entity holds its elements, and each node sits on the first plate using it, else on
+    # the first rod
+    owner = {}
+    for dim, label, conn in ((2, mesh.quad_plate, mesh.quads),
+                             (2, mesh.triangle_plate, mesh.triangles),
+                             (1, mesh.beam_rod, mesh.beams)):
+        for k, row in zip(label.tolist(), conn.tolist()):
+            for node in row:
+                owner[node] = min(owner.get(node, (3, 0)), (-dim, k))
+    assert set(ours["entities"]) == {(2, int(i) + 1) for i in plates} | {
+        (1, int(i) + 1) for i in rods}
+    for (dim, tag), (node_tags, elements) in ours["entities"].items():
+        assert node_tags == sorted(n + 1 for n, o in owner.items() if o == (-dim, tag - 1))
+        if dim == 2:
+            quads = np.flatnonzero(mesh.quad_plate == tag - 1) + 1
+            tris = np.flatnonzero(mesh.triangle_plate == tag - 1) + n_quads + 1
+            assert elements == {t: ids.tolist() for t, ids in ((3, quads), (2, tris))
+                                if len(ids)}
+        else:
+            assert elements == {1: (np.flatnonzero(mesh.beam_rod == tag - 1)
+                                    + n_shells + 1).tolist()}
+
+
+@pytest.mark.skipif(not gmsh.__version__.startswith("4.15."),
+                    reason="the byte layout is that of Gmsh 4.15's writer")
+def test_msh_is_byte_for_byte_what_gmsh_writes(panel, tmp_path):
+    """Down to the entity bounding boxes and the block order (Gmsh 4.15.2 measured)."""
+    empty = dataclasses.replace(panel, quads=np.zeros((0, 4)), triangles=np.zeros((0, 3)),
+                                beams=np.zeros((0, 2)), quad_plate=[], triangle_plate=[],
+                                beam_rod=[])
+    for k, mesh in enumerate([panel, awkward_mesh(), empty]):
+        exports._write_through_gmsh(mesh, tmp_path / "gmsh{}.msh".format(k))
+        exports.write_gmsh(mesh, tmp_path / "direct{}.msh".format(k))
+        assert (tmp_path / "direct{}.msh".format(k)).read_bytes() == (
+            tmp_path / "gmsh{}.msh".format(k)).read_bytes(), k
+
+
+def test_msh_reads_back_with_meshio(tmp_path):
+    meshio = pytest.importorskip("meshio")
+    mesh = awkward_mesh()
+    path = tmp_path / "mesh.msh"
+    exports.write_gmsh(mesh, path)
+    read = meshio.read(str(path))
+    counts = {}
+    for block in read.cells:
+        counts[block.type] = counts.get(block.type, 0) + len(block.data)
+    assert counts == {"quad": len(mesh.quads), "triangle": len(mesh.triangles),
+                      "line": len(mesh.beams)}
+    used = np.unique(np.concatenate([mesh.quads.ravel(), mesh.triangles.ravel(),
+                                     mesh.beams.ravel()]))
+    assert 39 not in used and len(read.points) == len(used)
+    # meshio numbers points in file order: compare the corners of every cell, blocks in plate
+    # (rod) order, cells ascending within one
+    for kind, conn, label in (("quad", mesh.quads, mesh.quad_plate),
+                              ("triangle", mesh.triangles, mesh.triangle_plate),
+                              ("line", mesh.beams, mesh.beam_rod)):
+        cells = np.concatenate([b.data for b in read.cells if b.type == kind])
+        expected = mesh.nodes[conn[np.argsort(label, kind="stable")]]
+        np.testing.assert_allclose(read.points[cells], expected, rtol=1e-15, atol=1e-300)
+    names = {name: tuple(int(v) for v in value) for name, value in read.field_data.items()}
+    assert names == {"P_p0": (1, 2), "P_p2": (3, 2), "P_p3": (4, 2), "P_p4": (5, 2),
+                     "P_p6": (7, 2), "R_r_1": (9, 1), "R_r_3": (11, 1), "R_r_4": (12, 1)}
+    physical = np.concatenate(read.cell_data["gmsh:physical"])
+    assert sorted(physical.tolist()) == sorted(
+        (mesh.quad_plate + 1).tolist() + (mesh.triangle_plate + 1).tolist()
+        + (mesh.beam_rod + len(mesh.plate_ids) + 1).tolist())
+
+
+def test_msh_leaves_the_mesh_and_nastran_alone(panel, tmp_path):
+    """Writing .msh changes nothing the other writers see: the Nastran deck written after it is
+    the one written before, and pyNastran reads it."""
+    bdf_mod = pytest.importorskip("pyNastran.bdf.bdf")
+    before = {k: np.array(v, copy=True) for k, v in vars(panel).items()
+              if isinstance(v, np.ndarray)}
+    exports.write_nastran(panel, tmp_path / "before.bdf")
+    exports.write_gmsh(panel, tmp_path / "panel.msh")
+    exports.write_nastran(panel, tmp_path / "after.bdf")
+    for key, value in before.items():
+        np.testing.assert_array_equal(getattr(panel, key), value)
+    assert (tmp_path / "after.bdf").read_bytes() == (tmp_path / "before.bdf").read_bytes()
+    model = bdf_mod.BDF(debug=None)
+    model.read_bdf(str(tmp_path / "after.bdf"), xref=True, punch=True)
+    assert model.card_count["CQUAD4"] == len(panel.quads)
+    assert model.card_count["CTRIA3"] == len(panel.triangles)
+    assert model.card_count["CBAR"] == len(panel.beams)
 
 
 def test_export_dispatch(panel, tmp_path):
@@ -426,7 +610,7 @@ def test_large_mesh_writes_fast(tmp_path):
                      plate_kind=["plate"] * 10, plate_thickness=np.arange(10) + 8.0,
                      rod_ids=[str(i) for i in range(rod.max() + 1)],
                      rod_kind=["stiffener"] * (rod.max() + 1))
-    for ext, limit in (("bdf", 10.0), ("inp", 10.0)):
+    for ext, limit in (("bdf", 10.0), ("inp", 10.0), ("msh", 10.0)):
         summary = exports.export(mesh, tmp_path / ("big." + ext))
         assert summary["seconds"] < limit, summary
 
