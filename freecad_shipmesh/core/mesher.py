@@ -15,6 +15,7 @@ What makes the mesh class-compliant and fast:
 import collections
 import os
 import pickle
+import signal
 import sys
 import tempfile
 import time
@@ -33,6 +34,7 @@ MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' node
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 ARC_SEGMENTS = 8  # an opening gets at least this many segments around
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
+PART_ELEMENTS = 500  # estimated elements Gmsh meshes at once (see mesh_parts)
 
 
 class MeshingError(RuntimeError):
@@ -81,6 +83,7 @@ class Model:
         occ = gmsh.model.occ
         s_xyz = np.array([occ.getCenterOfMass(2, s) for s in self.surfaces]).reshape(-1, 3)
         s_area = np.array([occ.getMass(2, s) for s in self.surfaces])
+        self.area = dict(zip(self.surfaces.tolist(), s_area.tolist()))
         c_xyz = np.array([occ.getCenterOfMass(1, c) for c in self.curves]).reshape(-1, 3)
         self.length = {int(c): occ.getMass(1, c) for c in self.curves}
         c_len = np.array([self.length[int(c)] for c in self.curves])
@@ -334,97 +337,198 @@ def fix_parity(model, seg, mapped):
     return flips
 
 
-def surface_score(s):
-    """Non-conforming elements plus 0.3 per triangle on surface s (lower is better): the
-    indicators lambda and tau of DOMAIN.md, weighted towards lambda."""
+def surface_score(snapshot, known):
+    """Non-conforming elements plus 0.3 per triangle of one surface's mesh (lower is better):
+    the indicators lambda and tau of DOMAIN.md, weighted towards lambda. `known` holds the
+    sorted tags and coordinates of the 1D mesh, which the snapshot's elements also use."""
     from . import quality
 
-    tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=True)
-    order = np.argsort(tags)
-    tags = np.asarray(tags, dtype=np.int64)[order]
-    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+    tags = np.concatenate([known[0], snapshot[0]])
+    xyz = np.vstack([known[1], snapshot[1]])
+    order = np.argsort(tags, kind="stable")
+    tags, xyz = tags[order], xyz[order]
     score = 0.0
-    for kind, metrics, limit in ((3, quality.quad_metrics, 1.0 / 3.0),
-                                 (2, quality.triangle_metrics, 0.2)):
-        _, conn = _elements(2, s, kind)
+    for conn, metrics, limit in ((snapshot[2], quality.quad_metrics, 1.0 / 3.0),
+                                 (snapshot[3], quality.triangle_metrics, 0.2)):
         if not len(conn):
             continue
         angles, lengths, _, _ = metrics(xyz, np.searchsorted(tags, conn))
         ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
         good = np.all((angles >= 45.0) & (angles <= 135.0), axis=1) & (ratio >= limit)
         score += float(np.count_nonzero(~good))
-        if kind == 2:
+        if conn.shape[1] == 3:
             score += 0.3 * len(conn)
     return score
 
 
 def _snapshot(s):
-    """A surface's mesh as Gmsh holds it now: interior nodes and element connectivity (tags)."""
+    """A surface's mesh as Gmsh holds it now: interior nodes (tags, coordinates) and the
+    connectivity (node tags) of its quads and triangles."""
     tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=False)
+    quads = np.zeros((0, 4), dtype=np.int64)
+    tris = np.zeros((0, 3), dtype=np.int64)
+    for kind, _, nodes in zip(*gmsh.model.mesh.getElements(2, s)):
+        if kind == 3:
+            quads = np.asarray(nodes, dtype=np.int64).reshape(-1, 4)
+        elif kind == 2:
+            tris = np.asarray(nodes, dtype=np.int64).reshape(-1, 3)
     return (np.asarray(tags, dtype=np.int64), np.asarray(xyz, dtype=float).reshape(-1, 3),
-            _elements(2, s, 3)[1], _elements(2, s, 2)[1])
+            quads, tris)
 
 
-def retry_recombination(model, mapped, first):
-    """Remesh each unstructured surface that has non-conforming elements or triangles with the
-    other recombination (Blossom <-> simple) and keep, per surface, whichever measured better.
-    Only the cleared surfaces are retriangulated (boundary meshes stay, so the mesh conforms),
-    but Gmsh recombines every surface again, so the first result of each unstructured surface
-    is kept as a snapshot. Returns (overrides {surface: snapshot}, {"tried", "kept"})."""
-    other = 0 if first == 1 else 1
-    free = [int(s) for s in model.surfaces if int(s) not in mapped]
-    first_scores = {s: surface_score(s) for s in free}
-    tried = [s for s in free if first_scores[s] > 0]
-    if not tried:
-        return {}, {"tried": 0, "kept": 0}
-    snapshots = {s: _snapshot(s) for s in free}
-    gmsh.model.mesh.clear([(2, s) for s in tried])
-    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", other)
-    gmsh.model.mesh.generate(2)
-    overrides = {s: snapshots[s] for s in free if first_scores[s] <= surface_score(s)}
-    kept = sum(1 for s in tried if s not in overrides)
-    return overrides, {"tried": len(tried), "kept": kept}
+def _show_only(surfaces, all_surfaces):
+    """Gmsh meshes only visible entities (Mesh.MeshOnlyVisible is set): show these surfaces."""
+    gmsh.model.setVisibility([(2, s) for s in all_surfaces], 0)
+    gmsh.model.setVisibility([(2, s) for s in surfaces], 1)
 
 
-def both_recombinations(model, mapped, first, optimize):
-    """Mesh with both recombinations at once on the two cores: after the 1D mesh, a forked
-    copy of this process meshes the surfaces with the other recombination while this one uses
-    the first; each unstructured surface then keeps whichever result measured better. Both
-    share the 1D mesh (made before the fork), so the surfaces still conform. Returns
-    (overrides {surface: snapshot}, info), or None where fork is unavailable."""
-    if not hasattr(os, "fork") or "FreeCADGui" in sys.modules:  # no fork of a GUI process
-        return None
-    other = 0 if first == 1 else 1
-    free = [int(s) for s in model.surfaces if int(s) not in mapped]
-    gmsh.model.mesh.generate(1)
-    read_fd, write_fd = os.pipe()
-    child = os.fork()
-    if child == 0:  # the copy: mesh, measure, send, and leave without any clean-up
-        status = 1
-        try:
-            os.close(read_fd)
-            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", other)
-            gmsh.model.mesh.generate(2)
-            _optimize(optimize)
-            data = {s: (surface_score(s), _snapshot(s)) for s in free}
-            with os.fdopen(write_fd, "wb") as out:
-                pickle.dump(data, out, protocol=4)
-            status = 0
-        finally:
-            os._exit(status)
-    os.close(write_fd)
+def _generate_part(surfaces, all_surfaces, recombination, optimize, model):
+    """Mesh these surfaces with this recombination; a Gmsh failure is narrowed down to the
+    first surface that fails alone, so the error names its plate."""
+    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", recombination)
+    _show_only(surfaces, all_surfaces)
     try:
         gmsh.model.mesh.generate(2)
         _optimize(optimize)
-        with os.fdopen(read_fd, "rb") as inp:
-            data = pickle.load(inp)
-    except (EOFError, pickle.UnpicklingError):
-        data = {}
-    finally:
-        os.waitpid(child, 0)
-    overrides = {s: snap for s, (score, snap) in data.items() if score < surface_score(s)}
-    return overrides, {"tried": len(free), "kept": len(overrides), "parallel": True,
-                       "other_failed": not data and bool(free)}
+    except Exception as exc:  # gmsh raises a bare Exception carrying its last error
+        gmsh.model.mesh.clear([(2, s) for s in surfaces])
+        for s in surfaces:
+            _show_only([s], all_surfaces)
+            try:
+                gmsh.model.mesh.generate(2)
+            except Exception as single:  # the same bare Exception, for this surface alone
+                raise MeshingError("Gmsh failed on surface {} of plate {}: {}".format(
+                    s, model.surface_plate[s], single)) from None
+            finally:
+                gmsh.model.mesh.clear([(2, s)])
+        raise MeshingError("Gmsh failed on the surfaces {}..{} (of plates {}): {}".format(
+            surfaces[0], surfaces[-1], ", ".join(sorted({str(model.surface_plate[s])
+                                                        for s in surfaces})[:8]), exc)) from None
+
+
+def mesh_parts(model, parts, mapped, known, first, other, optimize):
+    """Mesh each part of the surfaces in turn and return their snapshots; the 1D mesh is made
+    already and stays, each part's 2D mesh is cleared once copied, so Gmsh never holds more
+    than one part (its topological optimisation after recombination walks every element of
+    the model once per surface: quadratic in the model when the whole is meshed at once).
+    With `other` (a recombination), each unstructured surface with non-conforming elements or
+    triangles is meshed again with it, and whichever result measured better is kept.
+    Returns ({surface: snapshot}, surfaces tried with the other, surfaces that kept it)."""
+    all_surfaces = [int(s) for s in model.surfaces]
+    snapshots, tried, kept = {}, 0, 0
+    for part in parts:
+        _generate_part(part, all_surfaces, first, optimize, model)
+        done = {s: _snapshot(s) for s in part}
+        if other is not None:
+            scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
+            retry = [s for s, score in scores.items() if score > 0]
+            if retry:
+                gmsh.model.mesh.clear([(2, s) for s in retry])
+                _generate_part(retry, all_surfaces, other, optimize, model)
+                tried += len(retry)
+                for s in retry:
+                    again = _snapshot(s)
+                    if surface_score(again, known) < scores[s]:
+                        done[s] = again
+                        kept += 1
+        gmsh.model.mesh.clear([(2, s) for s in part])
+        snapshots.update(done)
+    return snapshots, tried, kept
+
+
+def partition(model, mapped, seg, workers, part_elements=None):
+    """Parts of the surfaces of about equal meshing work (estimated elements; a mapped grid's
+    count is known and costs little), at least one per worker, none much above part_elements,
+    dealt to the workers in turn. Returns one list of parts per worker."""
+    part_elements = part_elements or PART_ELEMENTS
+    surfaces = [int(s) for s in model.surfaces]
+    coarse = max(model.refined.max_size, 1e-9)
+    work = []
+    for s in surfaces:
+        if s in mapped:
+            sides = mapped[s][1]
+            work.append(0.1 * sum(seg[c] for c in sides[0]) * sum(seg[c] for c in sides[1]))
+        else:
+            work.append(max(model.area[s] / coarse ** 2, 1.0))
+    cumulative = np.cumsum(work)
+    count = max(workers, int(np.ceil(cumulative[-1] / part_elements))) if surfaces else 0
+    cut = np.searchsorted(cumulative, cumulative[-1] * np.arange(1, count) / count)
+    parts = [p.tolist() for p in np.split(np.array(surfaces, dtype=np.int64), cut) if len(p)]
+    return [parts[k::workers] for k in range(workers)]
+
+
+def mesh_surfaces(model, mapped, seg, options, recombination):
+    """The 2D mesh of every surface, as snapshots: the 1D mesh first (every curve's count is
+    prescribed), then the parts of the surfaces, on `options.processes` cores at once where
+    the platform forks (never in FreeCAD's GUI process): the copies share the 1D mesh made
+    before the fork, so the parts conform. A copy that dies has its parts meshed here.
+    Returns ({surface: snapshot}, info)."""
+    gmsh.option.setNumber("Mesh.MeshOnlyVisible", 1)
+    gmsh.model.mesh.generate(1)
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    known = (np.asarray(tags, dtype=np.int64)[order],
+             np.asarray(xyz, dtype=float).reshape(-1, 3)[order])
+    other = None
+    if options.recombination_fallback and recombination in (0, 1):
+        other = 1 - recombination
+    can_fork = hasattr(os, "fork") and "FreeCADGui" not in sys.modules
+    workers = max(1, int(options.processes)) if can_fork else 1
+    shares = partition(model, mapped, seg, workers)
+    children = []
+    for share in shares[1:]:
+        read_fd, write_fd = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the copy: mesh its parts, send, leave without any clean-up
+            status = 1
+            try:
+                os.close(read_fd)
+                try:
+                    result = ("ok", mesh_parts(model, share, mapped, known, recombination,
+                                               other, options.optimize))
+                except MeshingError as exc:
+                    result = ("error", str(exc))
+                with os.fdopen(write_fd, "wb") as out:
+                    pickle.dump(result, out, protocol=pickle.HIGHEST_PROTOCOL)
+                status = 0
+            finally:
+                os._exit(status)
+        os.close(write_fd)
+        children.append((pid, read_fd, share))
+    try:
+        snapshots, tried, kept = mesh_parts(model, shares[0], mapped, known, recombination,
+                                            other, options.optimize)
+    except BaseException:
+        for pid, read_fd, _ in children:
+            os.kill(pid, signal.SIGKILL)
+            os.close(read_fd)
+            os.waitpid(pid, 0)
+        raise
+    results = []
+    for pid, read_fd, share in children:
+        try:
+            with os.fdopen(read_fd, "rb") as inp:
+                results.append((pickle.load(inp), share))
+        except (EOFError, pickle.UnpicklingError):
+            results.append((None, share))
+        finally:
+            os.waitpid(pid, 0)
+    failed = 0
+    for result, share in results:
+        if result is None:  # the copy died (a Gmsh crash): mesh its parts here
+            failed += 1
+            result = ("ok", mesh_parts(model, share, mapped, known, recombination, other,
+                                       options.optimize))
+        if result[0] == "error":
+            raise MeshingError(result[1])
+        more, more_tried, more_kept = result[1]
+        snapshots.update(more)
+        tried += more_tried
+        kept += more_kept
+    gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
+    gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
+    return snapshots, {"processes": workers, "parts": sum(len(s) for s in shares),
+                       "tried": tried, "kept": kept, "failed_processes": failed}
 
 
 def _optimize(optimize):
@@ -444,12 +548,98 @@ def _elements(dim, tag, kind):
 
 
 def mesh_structure(refined, options, progress=None, keep_model=False):
-    """Mesh the refined structure; returns (ShellMesh, info dict with the choices and timings)."""
+    """Mesh the refined structure; returns (ShellMesh, info dict with the choices and timings).
+
+    With ``options.refinement_sequence`` (size factors, e.g. (0.9, 0.8)) the structure is meshed
+    again at each factor times the sizes, every curve's count solved anew (the refinements are
+    boundary-controlled), and the mesh kept is the one with the highest share of regular quads
+    (xi) within REFINEMENT_XI_MARGIN points of the best, the fewest nodes among those; a mesh
+    failing a conformity check is never kept."""
     say = progress or (lambda fraction, message: None)
     info = {"algorithm": options.algorithm, "recombination": options.recombination,
             "transfinite": options.transfinite, "smoothing": options.smoothing,
             "min_size": refined.min_size, "max_size": refined.max_size}
     t0 = time.perf_counter()
+    recombination = _check_choices(options)
+    factors = [1.0] + [float(f) for f in options.refinement_sequence or () if float(f) != 1.0]
+    tried = []
+    t_mesh = None
+    for k, factor in enumerate(factors):
+        span = (0.2 + 0.65 * k / len(factors), 0.2 + 0.65 * (k + 1) / len(factors))
+        t_import = time.perf_counter()
+        model = _import(refined)  # afresh for each factor: Gmsh cannot unset a mapped face
+        _LAST_MODEL["model"] = model
+        held = embed_response_points(model, refined)
+        candidates = {}
+        if options.transfinite:
+            for s in model.surfaces:
+                if int(s) in held:
+                    continue
+                face = model.mapped_face(int(s))
+                if face is not None:
+                    candidates[int(s)] = face
+        if t_mesh is None:
+            info["time_import"] = time.perf_counter() - t_import
+            say(0.1, "Gmsh read {} surfaces, {} curves".format(len(model.surfaces),
+                                                                len(model.curves)))
+            t_mesh = time.perf_counter()
+        mesh, run = _mesh_at(model, refined, options, recombination, candidates, factor,
+                             lambda f, m, span=span: say(span[0] + f * (span[1] - span[0]), m))
+        tried.append((factor, mesh, run))
+    factor, mesh, run = _keep_best(tried, refined) if len(tried) > 1 else tried[0]
+    info.update(run)
+    if len(tried) > 1:
+        info["refinement_sequence"] = [dict(r["sequence"], size_factor=f, kept=f == factor)
+                                       for f, _, r in tried]
+    info.pop("sequence", None)
+    info["time_generate"] = time.perf_counter() - t_mesh
+    say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
+    _LAST_MODEL["mesh"] = mesh
+    info["time_total"] = time.perf_counter() - t0
+    if not keep_model:
+        gmsh.clear()
+    return mesh, info
+
+
+REFINEMENT_XI_MARGIN = 1.0  # points of xi a refinement must gain to be worth its extra nodes
+
+
+def _keep_best(tried, refined):
+    """The (factor, mesh, info) of the refinement sequence to keep (see mesh_structure)."""
+    from . import quality
+
+    scored = []
+    for factor, mesh, run in tried:
+        elements = quality.element_quality(mesh)
+        summary = quality.summary(mesh, elements)
+        checks = quality.check_conformity(mesh, refined.response_points, refined.tolerance,
+                                          elements)
+        passed = all(c["passed"] for c in checks.values())
+        run["sequence"] = {"elements": summary["elements"], "nodes": summary["nodes"],
+                           "xi": summary["xi"], "lambda": summary["lambda"],
+                           "conforming": passed}
+        scored.append((passed, summary["xi"] or 0.0, summary["nodes"], factor, mesh, run))
+    pool = [s for s in scored if s[0]] or scored
+    best_xi = max(s[1] for s in pool)
+    pool = [s for s in pool if s[1] >= best_xi - REFINEMENT_XI_MARGIN]
+    _, _, _, factor, mesh, run = min(pool, key=lambda s: s[2])
+    return factor, mesh, run
+
+
+def _check_choices(options):
+    """Gmsh's recombination algorithm number (None: no recombination); a ValueError for an
+    unknown algorithm or recombination."""
+    if options.algorithm not in ALGORITHMS:
+        raise ValueError("unknown algorithm {!r} (one of {})".format(options.algorithm,
+                                                                   sorted(ALGORITHMS)))
+    recombination = RECOMBINATIONS.get(options.recombination)
+    if options.recombination != "none" and recombination is None:
+        raise ValueError("unknown recombination {!r}".format(options.recombination))
+    return recombination
+
+
+def _import(refined):
+    """A fresh Gmsh model of the refined BREP (OCC's own healing off: the refinement did it)."""
     if not gmsh.isInitialized():
         gmsh.initialize(readConfigFiles=False)
     gmsh.option.setNumber("General.Terminal", 0)
@@ -465,13 +655,14 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         gmsh.option.setNumber("Geometry.OCCSewFaces", 0)
         gmsh.model.occ.importShapes(path, highestDimOnly=False)
         gmsh.model.occ.synchronize()
-    model = Model(refined)
-    _LAST_MODEL["model"] = model
-    info["time_import"] = time.perf_counter() - t0
-    say(0.1, "Gmsh read {} surfaces, {} curves".format(len(model.surfaces), len(model.curves)))
+    return Model(refined)
 
-    coarse, fine = refined.max_size, refined.min_size
 
+def _mesh_at(model, refined, options, recombination, candidates, factor, say):
+    """One meshing of the whole model at `factor` times the sizes: segment counts, mapped
+    faces, parity, then the surfaces. Returns (ShellMesh, info)."""
+    coarse, fine = refined.max_size * factor, refined.min_size * factor
+    info = {}
     webs = [p for p, kind in refined.plate_kind.items() if kind == "web"]
     strip_sizing = options.web_size == "strip" or (
         options.web_size == "auto" and len(refined.split_webs) * 2 >= max(len(webs), 1))
@@ -488,18 +679,9 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
             return min(fine, 2.0 * np.pi / ARC_SEGMENTS * model.radius(c))
         return fine if c in web_curves and strip_sizing else coarse
 
-    held = embed_response_points(model, refined)
-    mapped = {}
-    if options.transfinite:
-        for s in model.surfaces:
-            if int(s) in held:
-                continue
-            face = model.mapped_face(int(s))
-            if face is not None:
-                mapped[int(s)] = face
-    seg, mapped = solve_segments(model, mapped, target)
+    seg, mapped = solve_segments(model, dict(candidates), target)
     flips = 0
-    if RECOMBINATIONS.get(options.recombination) is not None:
+    if recombination is not None:
         flips = fix_parity(model, seg, mapped)
     info.update(mapped_faces=len(mapped), surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
@@ -512,47 +694,22 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-    if options.algorithm not in ALGORITHMS:
-        raise ValueError("unknown algorithm {!r} (one of {})".format(options.algorithm,
-                                                                   sorted(ALGORITHMS)))
     gmsh.option.setNumber("Mesh.Algorithm", ALGORITHMS[options.algorithm])
-    recombination = RECOMBINATIONS.get(options.recombination)
-    if options.recombination != "none" and recombination is None:
-        raise ValueError("unknown recombination {!r}".format(options.recombination))
     gmsh.option.setNumber("Mesh.RecombineAll", 0 if recombination is None else 1)
     if recombination is not None:
         gmsh.option.setNumber("Mesh.RecombinationAlgorithm", recombination)
     gmsh.option.setNumber("Mesh.Smoothing", options.smoothing)
     gmsh.option.setNumber("General.NumThreads", 1)
     gmsh.option.setNumber("Mesh.RandomSeed", 1)  # the same mesh on every run
-    say(0.2, "meshing: {} of {} faces mapped, {} parity fixes".format(
-        len(mapped), len(model.surfaces), flips))
-    t_mesh = time.perf_counter()
+    say(0.0, "meshing at {:g} x the sizes: {} of {} faces mapped, {} parity fixes".format(
+        factor, len(mapped), len(model.surfaces), flips))
     try:
-        both = None
-        if options.recombination_fallback and recombination in (0, 1) and options.processes > 1:
-            both = both_recombinations(model, mapped, recombination, options.optimize)
-        overrides = {}
-        if both is not None:
-            overrides, info["recombination_fallback"] = both
-        else:
-            gmsh.model.mesh.generate(2)
-            _optimize(options.optimize)
-            if options.recombination_fallback and recombination in (0, 1):
-                overrides, info["recombination_fallback"] = retry_recombination(
-                    model, mapped, recombination)
+        overrides, info["parts"] = mesh_surfaces(model, mapped, seg, options, recombination)
     except MeshingError:
         raise
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error
         raise MeshingError("Gmsh failed: {}".format(exc)) from None
-    info["time_generate"] = time.perf_counter() - t_mesh
-    say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
-    mesh = _extract(model, refined, overrides)
-    _LAST_MODEL["mesh"] = mesh
-    info["time_total"] = time.perf_counter() - t0
-    if not keep_model:
-        gmsh.clear()
-    return mesh, info
+    return _extract(model, refined, overrides), info
 
 
 def _extract(model, refined, overrides=None):
@@ -565,7 +722,8 @@ def _extract(model, refined, overrides=None):
     renumbered = {}
     next_tag = int(node_tags.max()) + 1 if len(node_tags) else 1
     extra_tags, extra_xyz = [], []
-    for s, (tags, coords, _, _) in overrides.items():
+    for s in (int(s) for s in model.surfaces if int(s) in overrides):
+        tags, coords = overrides[s][:2]
         new = np.arange(next_tag, next_tag + len(tags), dtype=np.int64)
         next_tag += len(tags)
         extra_tags.append(new)

@@ -34,7 +34,9 @@ class MeshOptions:
     transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
     smoothing: int = 5  # Laplacian smoothing passes (Mesh.Smoothing)
     optimize: str = "none"  # post optimisation passes: none | laplace2d | relocate2d
-    refinement_sequence: bool = False  # try boundary-controlled refinements, keep the best
+    refinement_sequence: tuple = ()  # size factors of boundary-controlled refinements to try
+    # after the first mesh (e.g. (0.9, 0.8)); the most regular quads within 1 point of xi, then
+    # the fewest nodes, is kept (see core.mesher.mesh_structure)
     processes: int = 2  # separate Gmsh processes meshing parts of the model (1: in process)
     # Quality
     degenerate_angle: float = 20.0  # degrees: a triangle with an angle below this is degenerate

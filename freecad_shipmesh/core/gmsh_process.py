@@ -1,0 +1,177 @@
+"""The Gmsh stage in a Python process of its own, so that the same input gives the same mesh.
+
+Gmsh's Frontal-Delaunay for Quads breaks ties between equally good triangles by their order in
+memory. In a process whose heap holds anything else first (FreeCAD, OpenCASCADE's multithreaded
+Booleans, an earlier mesh) that order changes from run to run, and so does the mesh (3,000
+elements: 4,438 to 4,453 nodes over runs of one input). In a fresh process that has only
+imported Gmsh and numpy, the mesh is the same on every run, whatever the number of processes or
+parts it is meshed in (tests/app/test_mesher.py). The process also keeps a Gmsh crash out of the
+caller, which then reports it as a meshing failure.
+
+``GmshProcess.start()`` as early as possible (its imports overlap the caller's), then
+``mesh(refined, options, progress, process)``. One process meshes one structure.
+"""
+
+import contextlib
+import os
+import pathlib
+import pickle
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+
+from .mesher import MeshingError, mesh_structure
+
+_CODE = "from freecad_shipmesh.core import gmsh_process; gmsh_process.serve()"
+_PACKAGE_ROOT = str(pathlib.Path(__file__).resolve().parents[2])
+
+
+def serve(stdin=None, stdout=None):
+    """The process's main loop (one job): read a pickled (refined, options), write pickled
+    ("progress", fraction, message) tuples as it goes and then ("mesh", mesh, info) or
+    ("meshing error" | "value error" | "error", message). Nothing else may reach the result
+    stream: the process's own stdout is pointed at its stderr."""
+    import traceback
+
+    from . import quality  # noqa: F401 - imported before the job: the per-face scores need it
+
+    if stdout is None:
+        stdout = os.fdopen(os.dup(1), "wb")
+        os.dup2(2, 1)
+        sys.stdout = sys.stderr
+    stdin = stdin if stdin is not None else sys.stdin.buffer
+    try:
+        refined, options = pickle.load(stdin)
+    except EOFError:  # the caller ended before it had a structure to mesh
+        return
+
+    def progress(fraction, message):
+        pickle.dump(("progress", fraction, message), stdout, protocol=pickle.HIGHEST_PROTOCOL)
+        stdout.flush()
+
+    try:
+        mesh, info = mesh_structure(refined, options, progress)
+        result = ("mesh", mesh, info)
+    except MeshingError as exc:
+        result = ("meshing error", str(exc))
+    except ValueError as exc:
+        result = ("value error", str(exc))
+    except Exception:  # noqa: BLE001 - any other failure goes back to the caller as text
+        result = ("error", traceback.format_exc())
+    pickle.dump(result, stdout, protocol=pickle.HIGHEST_PROTOCOL)
+    stdout.flush()
+
+
+@contextlib.contextmanager
+def _no_sigpipe():
+    """FreeCAD sets SIGPIPE back to its default (end the process): writing to a process that
+    died must raise BrokenPipeError instead."""
+    restore = None
+    if threading.current_thread() is threading.main_thread():
+        restore = signal.signal(signal.SIGPIPE, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        if restore is not None:
+            signal.signal(signal.SIGPIPE, restore)
+
+
+class GmshProcess:
+    """A started meshing process, or none (``mode`` says why: then ``mesh`` meshes in the
+    caller's process, where the mesh may differ by a few elements from run to run)."""
+
+    def __init__(self, process=None, mode=None, stderr=None):
+        self.process = process
+        self.mode = mode or "separate process"
+        self._stderr = stderr
+
+    @classmethod
+    def start(cls):
+        """A process when this interpreter is a plain python (not FreeCAD's GUI) and
+        SHIPMESH_GMSH_PROCESS is not 0."""
+        if os.environ.get("SHIPMESH_GMSH_PROCESS", "1") == "0":
+            return cls(mode="in-process (SHIPMESH_GMSH_PROCESS=0)")
+        if not os.path.basename(sys.executable or "").startswith("python"):
+            return cls(mode="in-process ({} is not a python interpreter)".format(
+                sys.executable))
+        env = dict(os.environ)
+        env.setdefault("OPENBLAS_NUM_THREADS", "1")  # numpy's BLAS threads would only spin
+        env["PYTHONPATH"] = os.pathsep.join([_PACKAGE_ROOT] + [
+            p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+        stderr = tempfile.TemporaryFile()
+        try:
+            process = subprocess.Popen([sys.executable, "-c", _CODE], stdin=subprocess.PIPE,
+                                       stdout=subprocess.PIPE, stderr=stderr, env=env,
+                                       close_fds=True)
+        except OSError as exc:
+            stderr.close()
+            return cls(mode="in-process (could not start a Gmsh process: {})".format(exc))
+        return cls(process, stderr=stderr)
+
+    def close(self):
+        """End the process if it still runs (a run that failed before meshing)."""
+        if self.process is not None:
+            if self.process.poll() is None:
+                self.process.kill()
+            self.process.wait()
+            with _no_sigpipe():
+                for stream in (self.process.stdin, self.process.stdout):
+                    try:
+                        stream.close()
+                    except OSError:  # unwritten bytes for a process that is gone
+                        pass
+            self.process = None
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+
+    def _stderr_tail(self):
+        if self._stderr is None:
+            return ""
+        self._stderr.seek(0)
+        text = self._stderr.read().decode("utf-8", "replace").strip()
+        return text[-1500:]
+
+    def _send(self, job):
+        """Write the job; a process already gone is found out when reading."""
+        with _no_sigpipe():
+            try:
+                pickle.dump(job, self.process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                self.process.stdin.close()
+            except OSError:
+                pass
+
+    def mesh(self, refined, options, progress=None):
+        """(ShellMesh, info) of the refined structure, meshed in the process; MeshingError
+        when Gmsh fails or the process dies (the message says how), ValueError for an
+        unknown choice in the options."""
+        if self.process is None:
+            mesh, info = mesh_structure(refined, options, progress)
+            info["process"] = self.mode
+            return mesh, info
+        say = progress or (lambda fraction, message: None)
+        try:
+            self._send((refined, options))
+            while True:
+                try:
+                    message = pickle.load(self.process.stdout)
+                except (EOFError, pickle.UnpicklingError):
+                    code = self.process.wait()
+                    how = ("signal {}".format(-code) if code < 0 else "exit code {}".format(code))
+                    tail = self._stderr_tail()
+                    raise MeshingError("the Gmsh process died ({}) while meshing{}".format(
+                        how, ": " + tail.splitlines()[-1] if tail else "")) from None
+                if message[0] == "progress":
+                    say(message[1], message[2])
+                    continue
+                break
+        finally:
+            self.close()
+        if message[0] == "mesh":
+            message[2]["process"] = self.mode
+            return message[1], message[2]
+        if message[0] == "value error":
+            raise ValueError(message[1])
+        raise MeshingError(message[1])
