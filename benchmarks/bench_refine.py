@@ -47,14 +47,17 @@ STEPS = [
 
 
 class Clock:
-    """Wall seconds per named step, summed over calls (nested steps are counted in both)."""
+    """Wall and CPU seconds (this process's) per named step, summed over calls (nested steps
+    are counted in both)."""
 
     def __init__(self):
         self.spent = {}
+        self.cpu = {}
         self.calls = {}
 
-    def add(self, name, seconds):
+    def add(self, name, seconds, cpu=0.0):
         self.spent[name] = self.spent.get(name, 0.0) + seconds
+        self.cpu[name] = self.cpu.get(name, 0.0) + cpu
         self.calls[name] = self.calls.get(name, 0) + 1
 
     def wrap(self, owner, attribute, name):
@@ -63,11 +66,11 @@ class Clock:
             return
 
         def timed(*args, **kwargs):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             try:
                 return original(*args, **kwargs)
             finally:
-                self.add(name, time.perf_counter() - start)
+                self.add(name, time.perf_counter() - start, time.process_time() - cpu)
 
         setattr(owner, attribute, timed)
 
@@ -82,10 +85,11 @@ def _cpu():
     return own.ru_utime + own.ru_stime, kids.ru_utime + kids.ru_stime
 
 
-def digest(refined):
-    """md5 of what refine returns, timings left out."""
+def digest(refined, brep=True):
+    """md5 of what refine returns, timings left out; brep False: all but the BREP text (the
+    tables, centroids and measures to 6 decimals)."""
     report = {k: v for k, v in refined.report.items() if not k.startswith("time_")}
-    h = hashlib.md5(refined.brep.encode())
+    h = hashlib.md5(refined.brep.encode() if brep else b"")
     h.update(json.dumps([refined.face_plate, refined.edge_rod, refined.edge_role, report,
                          refined.min_size, refined.max_size], sort_keys=True,
                         default=str).encode())
@@ -122,34 +126,39 @@ def one(path):
     marks = {}
 
     def progress(fraction, message):
-        marks.setdefault(fraction, time.perf_counter())
+        marks.setdefault(fraction, (time.perf_counter(), time.process_time()))
 
-    start = time.perf_counter()
+    def since(begin, end):
+        return end[0] - begin[0], end[1] - begin[1]
+
+    start = (time.perf_counter(), time.process_time())
     d = formats.load(path)
-    clock.add("load", time.perf_counter() - start)
+    clock.add("load", *since(start, (time.perf_counter(), time.process_time())))
     peak_load = _peak_mb()
-    start = time.perf_counter()
+    start = (time.perf_counter(), time.process_time())
     validation.check(d)
-    clock.add("check", time.perf_counter() - start)
+    clock.add("check", *since(start, (time.perf_counter(), time.process_time())))
     peak_check = _peak_mb()
-    start = time.perf_counter()
+    start = (time.perf_counter(), time.process_time())
     refined = refine.refine(d, MeshOptions(), progress=progress)
-    end = time.perf_counter()
-    clock.add("refine", end - start)
+    end = (time.perf_counter(), time.process_time())
+    clock.add("refine", *since(start, end))
     fused = [t for f, t in marks.items() if 0.25 < f <= 0.8]
     if 0.15 in marks and 0.25 in marks and 1.0 in marks and fused:
-        clock.add("faces", marks[0.15] - start)
-        clock.add("inputs", marks[0.25] - marks[0.15])
-        clock.add("after_fuse", marks[1.0] - max(fused))
-        clock.add("structure", end - marks[1.0])
+        clock.add("faces", *since(start, marks[0.15]))
+        clock.add("inputs", *since(marks[0.15], marks[0.25]))
+        clock.add("after_fuse", *since(max(fused), marks[1.0]))
+        clock.add("structure", *since(marks[1.0], end))
     cpu, cpu_children = _cpu()
     print(json.dumps({
         "input": str(path), "plates": len(d.plates), "rods": len(d.rods),
         "openings": sum(len(p.openings) for p in d.plates.values()),
         "faces": refined.report["faces"], "edges": refined.report["edges"],
-        "spent": clock.spent, "import": t_import, "total": time.perf_counter() - t0,
+        "spent": clock.spent, "spent_cpu": clock.cpu, "import": t_import,
+        "total": time.perf_counter() - t0,
         "cpu": cpu, "cpu_children": cpu_children, "peak_load": peak_load,
         "peak_check": peak_check, "peak": _peak_mb(), "digest": digest(refined),
+        "tables": digest(refined, brep=False),
         "groups": clock.calls.get("fuse_groups", 0)}))
 
 
@@ -180,11 +189,15 @@ def sample_file(size, cache, direct):
 
 
 def _row(label, values):
-    return "{:28s}".format(label) + "".join("{:>12}".format(v) for v in values)
+    return "{:28s}".format(label) + "".join("{:>14}".format(v) for v in values)
 
 
-def _cell(value):
-    return "-" if value is None else "{:.2f}".format(value)
+def _cell(value, cpu=None):
+    if value is None:
+        return "-"
+    if cpu is None:
+        return "{:.2f}".format(value)
+    return "{:.2f} ({:.1f})".format(value, cpu)
 
 
 def main(argv=None):
@@ -225,7 +238,8 @@ def main(argv=None):
             runs.append((size, best))
     if not runs:
         return
-    print("wall seconds (min of {} runs); nested steps are part of the step above".format(
+    print("wall seconds (this process's CPU seconds), min of {} runs; nested steps are part "
+          "of the step above".format(
         max(1, args.repeat)))
     print(_row("size", [size for size, _ in runs]))
     print(_row("plates / rods / openings", ["{}/{}/{}".format(r["plates"], r["rods"],
@@ -235,7 +249,8 @@ def main(argv=None):
                                          for _, r in runs]))
     print(_row("imports", [_cell(r["import"]) for _, r in runs]))
     for label, key in STEPS:
-        print(_row(label, [_cell(r["spent"].get(key)) for _, r in runs]))
+        print(_row(label, [_cell(r["spent"].get(key), r["spent_cpu"].get(key))
+                           for _, r in runs]))
     print(_row("process total", [_cell(r["total"]) for _, r in runs]))
     print(_row("CPU own / children", ["{:.1f}/{:.1f}".format(r["cpu"], r["cpu_children"])
                                       for _, r in runs]))
@@ -244,6 +259,7 @@ def main(argv=None):
                                           for _, r in runs]))
     print(_row("peak RSS MB at the end", ["{:.0f}".format(r["peak"]) for _, r in runs]))
     print(_row("digest", [r["digest"] for _, r in runs]))
+    print(_row("digest without BREP", [r["tables"] for _, r in runs]))
 
 
 if __name__ == "__main__":

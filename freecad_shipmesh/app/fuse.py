@@ -26,6 +26,11 @@ fuses of about the same size, and one glue fuse of what lies on group borders:
    face that two groups computed alike, into the one shared sub-shape the global fuse has.
    The tolerances are put back afterwards (the largest of the copies').
 
+The group fuses are independent: a forked copy of the process fuses some of them at the same
+time (fuse_groups; the pieces come back as BREP text, and this process's own go through BREP
+text too, so the result does not depend on who fused what); if the copy fails, this process
+fuses its groups.
+
 Its history (which sub-shape each piece became) is read from the order of the rebuilt
 compounds (BOPAlgo_Builder::FillImagesCompound keeps it) and checked: a piece that changed
 shape or number, or two vertices or edges left unglued in one place, mean the groups did not
@@ -33,6 +38,12 @@ agree, and the global fuse is run instead. tests/app/test_fuse.py compares the t
 the reference files, the sample and a grid with defects.
 """
 
+import os
+import pickle
+import select
+import signal
+import struct
+import sys
 import time
 
 import numpy as np
@@ -56,6 +67,9 @@ CONTEXT_REACH = 2.0  # tolerances: inputs this close to a group's own inputs joi
 TINY = 1e-7  # mm: OCC's confusion distance, the tolerance the glue runs on
 GLUE_FRACTION = 0.0  # of the tolerance: the glue's fuzzy value (0: FreeCAD copies nothing)
 GLUE_REACH = 1e-3  # of the tolerance: copies of one vertex or edge are this close
+WORKERS = 2  # processes that fuse the groups (this one and forked copies)
+COPY_TIMEOUT_FACTOR = 4.0  # a copy may take this many times as long as this process's share
+COPY_TIMEOUT_FLOOR = 60.0  # seconds
 TYPE_ORDER = {"Vertex": 0, "Edge": 1, "Wire": 2, "Face": 3, "Shell": 4, "Solid": 5,
               "CompSolid": 6, "Compound": 7}
 
@@ -64,14 +78,15 @@ class GroupMismatch(Exception):
     """The glue fuse changed a group's pieces: the groups did not agree at their border."""
 
 
-def general_fuse(shapes, tolerance, progress=None, group_size=None):
+def general_fuse(shapes, tolerance, progress=None, group_size=None, workers=None):
     """Fuse `shapes` with the fuzzy value `tolerance`; return (result compound, pieces).
 
     pieces[i] lists the result sub-shapes that input i became (never empty unless the input
     vanished). group_size None: the global fuse below GLOBAL_BELOW inputs, else groups of
     DEFAULT_GROUP_SIZE; a number forces groups of at most that many own inputs (the global
-    fuse when it is not smaller than the number of inputs). progress(fraction, message) is
-    told how far it got. Raises Part.OCCError where OCC fails."""
+    fuse when it is not smaller than the number of inputs). workers: processes for the group
+    fuses (None: default_workers()). progress(fraction, message) is told how far it got.
+    Raises Part.OCCError where OCC fails."""
     shapes = list(shapes)
     say = progress or (lambda fraction, message: None)
     if not shapes:
@@ -81,7 +96,7 @@ def general_fuse(shapes, tolerance, progress=None, group_size=None):
     if group_size >= len(shapes):
         return global_fuse(shapes, tolerance)
     try:
-        return grouped_fuse(shapes, tolerance, int(group_size), say)
+        return grouped_fuse(shapes, tolerance, int(group_size), say, workers)
     except GroupMismatch as exc:
         say(0.0, "grouped fuse disagreed at a group border ({}): fusing globally".format(exc))
     except Part.OCCError as exc:
@@ -197,26 +212,12 @@ def context_of(own, lo, hi, extra=0.0):
     return near[keep]
 
 
-def grouped_fuse(shapes, tolerance, group_size, say):
+def grouped_fuse(shapes, tolerance, group_size, say, workers=None):
     """Fuse each group with its context, then glue the groups (see the module docstring)."""
     t0 = time.perf_counter()
     lo, hi = boxes(shapes, CONTEXT_REACH * tolerance)
     groups = partition(0.5 * (lo + hi), max(1, group_size))
-    members = []  # per group: unique pieces (border ones first), own input -> their indices
-    for k, own in enumerate(groups):
-        order, pieces, context, border = _fuse_group(shapes, own, lo, hi, tolerance)
-        at = {int(i): n for n, i in enumerate(order)}
-        unique, index, where, counts = [], {}, {}, []
-        for on_border in (True, False):
-            for i in own[border == on_border]:
-                own_pieces = list(pieces[at[int(i)]]) or [shapes[i].copy()]
-                where[int(i)] = [_add_unique(unique, index, s) for s in own_pieces]
-            counts.append(len(unique))
-        members.append((unique, where, counts[0]))
-        say((k + 1) / (len(groups) + 1), "fused group {} of {}: {} own inputs ({} on its "
-            "border), {} context ({:.1f} s)".format(k + 1, len(groups), len(own),
-                                                    int(border.sum()), len(context),
-                                                    time.perf_counter() - t0))
+    members = fuse_groups(shapes, groups, lo, hi, tolerance, workers, say)
     to_glue = [k for k, (_, _, n) in enumerate(members) if n]
     glued = dict(zip(to_glue, _glue([members[k][0][:members[k][2]] for k in to_glue],
                                     tolerance) if to_glue else []))
@@ -237,6 +238,158 @@ def grouped_fuse(shapes, tolerance, group_size, say):
     _refuse_unglued(result, GLUE_REACH * tolerance + TINY)
     say(1.0, "glued {} groups ({:.1f} s)".format(len(groups), time.perf_counter() - t0))
     return result, pieces
+
+
+def default_workers():
+    """Processes for the group fuses: 2 where this process may fork and has 2 CPUs (never in
+    FreeCAD's GUI, whose process must not be copied)."""
+    if not hasattr(os, "fork") or "FreeCADGui" in sys.modules:
+        return 1
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cpus = os.cpu_count() or 1
+    return max(1, min(WORKERS, cpus))
+
+
+def fuse_groups(shapes, groups, lo, hi, tolerance, workers=None, say=None):
+    """Per group, in order: (unique pieces, own input -> their slots, how many are on the
+    border). The groups are fused on `workers` processes (forked copies of this one, which
+    claim groups from one queue, the costliest first, and send their pieces back as BREP
+    text); this process fuses whatever a copy did not deliver. Every group's pieces go
+    through BREP text, here too, so the result does not depend on which process fused what
+    (BREP keeps vertices to 15 digits)."""
+    say = say or (lambda fraction, message: None)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    t0 = time.perf_counter()
+    cost = [len(own) + len(context_of(own, lo, hi)) for own in groups]
+    order = sorted(range(len(groups)), key=lambda k: -cost[k])
+    done = {}
+
+    def fuse_one(k):
+        done[k] = _from_brep(_group_pieces(shapes, groups[k], lo, hi, tolerance))
+        say(len(done) / (len(groups) + 1), "fused group {} of {}: {} own inputs, {} context "
+            "({:.1f} s)".format(k + 1, len(groups), len(groups[k]), cost[k] - len(groups[k]),
+                                time.perf_counter() - t0))
+
+    if workers < 2 or len(groups) < 2:
+        for k in order:
+            fuse_one(k)
+        return [done[k] for k in range(len(groups))]
+    queue_read, queue_write = os.pipe()
+    os.write(queue_write, b"".join(struct.pack("<I", k) for k in order))
+    os.close(queue_write)
+    copies = [_start_copy(shapes, groups, lo, hi, tolerance, queue_read)
+              for _ in range(workers - 1)]
+    try:
+        while True:
+            k = _claim(queue_read)
+            if k is None:
+                break
+            fuse_one(k)
+    except BaseException:
+        for pid, read_fd in copies:
+            _stop(pid, read_fd)
+        raise
+    finally:
+        os.close(queue_read)
+    limit = max(COPY_TIMEOUT_FLOOR, COPY_TIMEOUT_FACTOR * (time.perf_counter() - t0))
+    for pid, read_fd in copies:
+        for k, text in sorted(_collect(pid, read_fd, limit).items()):
+            done[k] = _from_brep(text)
+            say(len(done) / (len(groups) + 1), "fused group {} of {}: {} own inputs, {} "
+                "context (by process {})".format(k + 1, len(groups), len(groups[k]),
+                                                 cost[k] - len(groups[k]), pid))
+    missing = [k for k in order if k not in done]
+    if missing:
+        say(len(done) / (len(groups) + 1), "a fuse process delivered nothing: {} groups fused "
+            "here".format(len(missing)))
+    for k in missing:
+        fuse_one(k)
+    return [done[k] for k in range(len(groups))]
+
+
+def _group_pieces(shapes, own, lo, hi, tolerance):
+    """One group's fuse as (BREP of its unique pieces, border ones first; own input -> slots;
+    number on the border)."""
+    order, pieces, _, border = _fuse_group(shapes, own, lo, hi, tolerance)
+    at = {int(i): n for n, i in enumerate(order)}
+    unique, index, where, n_border = [], {}, {}, 0
+    for on_border in (True, False):
+        for i in own[border == on_border]:
+            own_pieces = list(pieces[at[int(i)]]) or [shapes[i].copy()]
+            where[int(i)] = [_add_unique(unique, index, s) for s in own_pieces]
+        if on_border:
+            n_border = len(unique)
+    return Part.Compound(unique).exportBrepToString(), where, n_border, len(unique)
+
+
+def _from_brep(entry):
+    text, where, n_border, count = entry
+    compound = Part.Shape()
+    compound.importBrepFromString(text, False)
+    unique = compound.childShapes()
+    if len(unique) != count:
+        raise GroupMismatch("{} pieces of a group came back as {}".format(count, len(unique)))
+    return unique, where, n_border
+
+
+def _claim(queue_read):
+    """The next group index from the queue, None when it is empty (4 bytes: one atomic read)."""
+    data = os.read(queue_read, 4)
+    return struct.unpack("<I", data)[0] if len(data) == 4 else None
+
+
+def _start_copy(shapes, groups, lo, hi, tolerance, queue_read):
+    """Fork a copy of this process that fuses groups from the queue until it is empty and
+    sends {group: pieces as BREP} pickled; (pid, read end of its pipe)."""
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the copy: fuse, send, leave without any clean-up
+        status = 1
+        try:
+            os.close(read_fd)
+            out = {}
+            while True:
+                k = _claim(queue_read)
+                if k is None:
+                    break
+                out[k] = _group_pieces(shapes, groups[k], lo, hi, tolerance)
+            with os.fdopen(write_fd, "wb") as sink:
+                pickle.dump(out, sink, protocol=pickle.HIGHEST_PROTOCOL)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_fd)
+    return pid, read_fd
+
+
+def _collect(pid, read_fd, limit):
+    """The copy's {group: pieces}, or {} when it died, sent nothing readable or took longer
+    than `limit` seconds (then it is killed)."""
+    chunks, deadline = [], time.perf_counter() + limit
+    try:
+        while True:
+            ready, _, _ = select.select([read_fd], [], [], max(0.0, deadline - time.perf_counter()))
+            if not ready:
+                os.kill(pid, signal.SIGKILL)
+                return {}
+            data = os.read(read_fd, 1 << 20)
+            if not data:
+                break
+            chunks.append(data)
+        return pickle.loads(b"".join(chunks)) if chunks else {}
+    except (pickle.UnpicklingError, EOFError, ValueError):
+        return {}
+    finally:
+        os.close(read_fd)
+        os.waitpid(pid, 0)
+
+
+def _stop(pid, read_fd):
+    os.kill(pid, signal.SIGKILL)
+    os.close(read_fd)
+    os.waitpid(pid, 0)
 
 
 def _fuse_group(shapes, own, lo, hi, tolerance):

@@ -242,3 +242,41 @@ def test_the_grouped_fuse_leaves_its_inputs_alone():
     fuse.general_fuse(inputs, 1.0, group_size=10)
     assert [[s.Tolerance for s in shape.Vertexes + shape.Edges] for shape in inputs] == before
     assert [shape.hashCode() for shape in inputs] == keys
+
+
+def test_two_processes_fuse_the_groups_alike():
+    """The groups' pieces come back through BREP text from either process, so the result does
+    not depend on how many processes fused which groups."""
+    inputs, tol, _ = fuse_inputs(sample_for_elements(3000))
+    results = {}
+    for workers in (1, 2):
+        told = []
+        lo, hi = fuse.boxes(inputs, fuse.CONTEXT_REACH * tol)
+        groups = fuse.partition(0.5 * (lo + hi), 60)
+        members = fuse.fuse_groups(inputs, groups, lo, hi, tol, workers=workers,
+                                   say=lambda f, m, told=told: told.append(m))
+        assert sum(1 for m in told if m.startswith("fused group")) == len(groups)
+        if workers == 2:
+            assert any("by process" in m for m in told), "the second process fused nothing"
+        results[workers] = [(Part.Compound(unique).exportBrepToString(), where, n)
+                            for unique, where, n in members]
+    assert results[1] == results[2]
+
+
+def test_groups_of_a_process_that_dies_are_fused_here(monkeypatch):
+    import os
+
+    parent = os.getpid()
+    original = fuse._group_pieces
+
+    def dies_in_the_copy(*args):
+        if os.getpid() != parent:
+            os._exit(3)
+        return original(*args)
+
+    monkeypatch.setattr(fuse, "_group_pieces", dies_in_the_copy)
+    inputs = grid_model(n=3)
+    told = []
+    got = fuse.general_fuse(inputs, 1.0, progress=lambda f, m: told.append(m), group_size=10)
+    assert any("delivered nothing" in m for m in told)
+    assert_same_fuse(inputs, fuse.global_fuse(inputs, 1.0), got, "a process died")
