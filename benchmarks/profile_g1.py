@@ -37,10 +37,6 @@ IMPORTS = [
     ("gmsh (with numpy)", "import gmsh"),
     ("FreeCAD", FREECAD_LIB + "import FreeCAD"),
     ("FreeCAD + Part", FREECAD_LIB + "import FreeCAD, Part"),
-    ("matplotlib (package only)", "import matplotlib"),
-    ("matplotlib Figure + Agg + collections",
-     "from matplotlib.figure import Figure; from matplotlib.backends.backend_agg import "
-     "FigureCanvasAgg; import matplotlib.collections, matplotlib.patches"),
     ("scipy.sparse.csgraph", "import scipy.sparse.csgraph"),
     ("pipeline module (what bin/shipmesh imports)",
      "import sys; sys.path.insert(0, {!r}); import freecad_shipmesh.app.pipeline".format(
@@ -202,15 +198,10 @@ def one_run(input_path, outdir):
             report.write_report_json(os.path.join(outdir, "report.json"), summary, checks,
                                      {"total": 1.0}, options, {"refinement": refined.report,
                                                                "mesher": info})
-        with timers.block("report.html: mesh view (render_mesh_png)"):
-            view = report.render_mesh_png(mesh, elements)
-        with timers.block("report.html: histograms (histograms_png)"):
-            histograms = report.histograms_png(elements, options)
-        with timers.block("report.html: tables + base64 + write (pictures given)"):
-            report.write_report_html(os.path.join(outdir, "report_given.html"), mesh, elements,
-                                     options=options, summary=summary, checks=checks,
-                                     source=str(input_path),
-                                     pictures={"view": view, "histograms": histograms})
+        with timers.block("report.html: mesh view (mesh_view_svg)"):
+            report.mesh_view_svg(mesh, elements)
+        with timers.block("report.html: histograms (histograms_svg)"):
+            report.histograms_svg(elements, options)
         with timers.block("report.html: whole write_report_html"):
             report.write_report_html(os.path.join(outdir, "report.html"), mesh, elements,
                                      options=options, summary=summary, checks=checks,

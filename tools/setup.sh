@@ -5,7 +5,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 py=/usr/bin/python3
 apt_packages=(freecad xvfb xauth calculix-ccx libglu1-mesa libxcursor1 libxft2 libxinerama1
-              libfontconfig1 libgomp1 python3-pip python3-matplotlib python3-scipy)
+              libfontconfig1 libgomp1 python3-pip python3-scipy)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

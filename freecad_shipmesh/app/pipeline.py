@@ -3,12 +3,9 @@
 `bin/shipmesh` and the GUI's worker process both call `main`; the contract (arguments, outputs,
 progress lines, exit codes) is in docs/CONTRACTS.md.
 
-Speed: importing this module is cheap (no FreeCAD, Gmsh or numpy), so that `main` can start the
-report's background renderer (`core.report.Renderer`) before the heavy imports: a second Python
-process that imports matplotlib and lays out the figures while this one loads, refines and
-meshes, and draws the pictures while this one writes mesh.msh, mesh.npz and report.json. Where
-it cannot run (one CPU, not a plain python, SHIPMESH_RENDER_PROCESS=0, or it failed) the
-pictures are drawn here at the end, as before; report.json "renderer" says which.
+Importing this module is cheap (no FreeCAD, Gmsh or numpy); the heavy imports happen in `main`
+and the stages. report.html's pictures are inline SVG written with numpy in this process
+(`core.report`), a few tens of milliseconds for a 13,000-element mesh.
 """
 
 import argparse
@@ -20,7 +17,7 @@ import traceback
 
 try:
     import resource
-except ImportError:  # Windows: no CPU times of children in the report
+except ImportError:  # Windows: no CPU times of child processes in the report
     resource = None
 
 from ..core.options import MeshOptions
@@ -84,14 +81,11 @@ def load_input(path, options=None, warnings=None):
     return d
 
 
-def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",),
-                    renderer=None):
+def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",)):
     """Refine, mesh and measure a dictionary; returns (mesh, report dict, refined).
 
-    ``renderer`` (a started ``core.report.Renderer``) is handed the mesh and its element
-    quality as soon as they exist, so it draws while mesh.msh is written and the summary and
-    conformity checks are computed. The timings keep their meaning: "mesh" includes writing
-    mesh.msh, "quality" the element measures, summary and checks."""
+    The timings: "mesh" includes writing mesh.msh, "quality" the element measures, summary and
+    checks."""
     from ..core import exports
     from ..core import mesher
     from ..core import quality
@@ -109,8 +103,6 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     say = progress.stage("quality")
     t = time.perf_counter()
     elements = quality.element_quality(mesh, options)
-    if renderer is not None:
-        renderer.submit(mesh, elements, options, options.render)
     timings["quality"] = time.perf_counter() - t
     if write_msh:
         t = time.perf_counter()
@@ -127,22 +119,8 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
                   "refinement": refined.report, "elements": elements}, refined
 
 
-def run(input_path, outdir, options, progress=None, dictionary=None, renderer=None):
-    """The whole headless job; returns the report dict written to OUTDIR/report.json.
-
-    ``renderer``: a ``core.report.Renderer`` already started (``main`` starts it before the
-    heavy imports); by default one is started here. It is stopped when the run ends."""
-    from ..core import report as report_mod
-
-    if renderer is None:
-        renderer = report_mod.Renderer.start()
-    try:
-        return _run(input_path, outdir, options, progress, dictionary, renderer)
-    finally:
-        renderer.close()
-
-
-def _run(input_path, outdir, options, progress, dictionary, renderer):
+def run(input_path, outdir, options, progress=None, dictionary=None):
+    """The whole headless job; returns the report dict written to OUTDIR/report.json."""
     from ..core import report as report_mod
     from ..core import validation
 
@@ -160,7 +138,7 @@ def _run(input_path, outdir, options, progress, dictionary, renderer):
         len(dictionary.response_points),
         ", {} warnings".format(len(warnings)) if warnings else ""))
     mesh, result, refined = mesh_dictionary(dictionary, options, progress, outdir,
-                                            options.formats, renderer)
+                                            options.formats)
     timings = dict(result["timings"], load=t_load)
     say = progress.stage("report")
     t = time.perf_counter()
@@ -178,22 +156,15 @@ def _run(input_path, outdir, options, progress, dictionary, renderer):
     extra = {"input": os.path.abspath(input_path) if input_path else None,
              "warnings": warnings, "refinement": result["refinement"],
              "mesher": result["mesher"], "exports": exports}
-    timings["total"] = time.perf_counter() - progress.t0
-    t_wait = time.perf_counter()
-    pictures = renderer.pictures()
-    timings["pictures_wait"] = time.perf_counter() - t_wait
-    if renderer.error:
-        say(0.5, "pictures drawn in-process ({})".format(renderer.error.splitlines()[0][:200]))
-    extra["renderer"] = renderer.mode if not renderer.error else "in-process (failed: {})".format(
-        renderer.error)
+    timings["total"] = time.perf_counter() - progress.t0  # for the page's timings table
     report_mod.write_report_html(os.path.join(outdir, "report.html"), mesh, result["elements"],
                                  options=options, timings=timings, summary=result["summary"],
                                  checks=result["checks"], source=input_path,
-                                 render=options.render, pictures=pictures)
+                                 render=options.render)
     timings["report"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - progress.t0
     timings["cpu_main"] = time.process_time()  # this process, from its start
-    if resource is not None:  # the renderer's (and any other finished child's)
+    if resource is not None:  # finished child processes (e.g. the mesher's forked recombination)
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
         timings["cpu_children"] = children.ru_utime + children.ru_stime
     report = report_mod.write_report_json(os.path.join(outdir, "report.json"), result["summary"],
@@ -304,11 +275,6 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     progress = Progress(args.progress_format)
-    renderer = None
-    if args.command == "mesh":  # first, so that it works while the rest is imported
-        from ..core.report import Renderer
-
-        renderer = Renderer.start()
     from ..core.dictionary import DictionaryError
     from ..core.mesher import MeshingError
     from ..freecad_path import ensure_freecad
@@ -321,7 +287,7 @@ def main(argv=None):
 
             report = demo.run_demo(args.outdir, options, args.elements, progress)
         else:
-            report = run(args.input, args.outdir, options, progress, renderer=renderer)
+            report = run(args.input, args.outdir, options, progress)
     except DictionaryError as exc:
         progress.emit("error", 1.0, "bad input: {}".format(exc))
         return EXIT_BAD_INPUT
@@ -335,9 +301,6 @@ def main(argv=None):
         progress.emit("error", 1.0, "meshing failed: {}: {}\n{}".format(
             type(exc).__name__, exc, traceback.format_exc()))
         return EXIT_MESH_FAILED
-    finally:
-        if renderer is not None:
-            renderer.close()
     progress.emit("done", 1.0, _summary_line(report))
     print(os.path.join(args.outdir, "report.html"))
     return EXIT_OK

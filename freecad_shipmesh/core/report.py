@@ -1,15 +1,14 @@
 """The run's report: report.json (the numbers, for scripts and benchmarks) and report.html (one
-self-contained page, images embedded, for the engineer who must find the few bad places).
+self-contained page, pictures embedded, for the engineer who must find the few bad places).
 
-The indicators come from ``core.quality``; this module only serialises and draws them. Drawing
-uses matplotlib's Agg backend and never opens a window.
+The indicators come from ``core.quality``; this module only serialises and draws them. The two
+pictures are inline SVG written with numpy (no plotting library): a G1-sized mesh (13,000
+elements) is drawn in a few tens of milliseconds inside the run, in the same process.
 """
 
-import base64
 import dataclasses
 import datetime
 import html
-import io
 import json
 import math
 import os
@@ -125,154 +124,74 @@ def write_report_json(path, summary, checks=None, timings=None, options=None, ex
     return data
 
 
-# --- figures ------------------------------------------------------------------------------------
+# --- pictures: inline SVG written with numpy -----------------------------------------------------
 
-
-def _figure_class():
-    """matplotlib's Figure, drawn through an Agg canvas: no pyplot, so no global backend switch
-    inside FreeCAD's GUI."""
-    from matplotlib.figure import Figure
-
-    return Figure
-
-
-def _png(fig, dpi=100):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": 4})
-    return buffer.getvalue()
-
-
-def _paths(polylines, closed):
-    """matplotlib Paths of an (n, k, 2) array of polylines (closed: a CLOSEPOLY is added), built
-    without the per-path validation of Path(): that validation is most of the cost of a 13,000
-    polygon collection. Same paths as PolyCollection / LineCollection make."""
-    from matplotlib.path import Path
-
-    polylines = np.asarray(polylines, dtype=float)
-    codes = None
-    if closed:
-        polylines = np.concatenate([polylines, polylines[:, :1]], axis=1)
-        codes = np.full(polylines.shape[1], Path.LINETO, dtype=Path.code_type)
-        codes[0] = Path.MOVETO
-        codes[-1] = Path.CLOSEPOLY
-    fast = getattr(Path, "_fast_from_codes_and_verts", None)
-    if fast is None:  # a matplotlib without it: the public constructor
-        return [Path(xy, codes) for xy in polylines]
-    return [fast(xy, codes) for xy in polylines]
-
-
-def _collection(polylines, closed, **kwargs):
-    """One PathCollection of the polylines: drawn exactly as a PolyCollection (closed) or a
-    LineCollection (open) of the same vertices, built several times faster."""
-    from matplotlib.collections import PathCollection
-
-    if not closed:
-        kwargs.setdefault("facecolors", "none")
-    return PathCollection(_paths(polylines, closed), **kwargs)
-
-
-def _limit_lines(ax, lines):
-    for x, colour, style, label in lines:
-        ax.axvline(x, color=colour, linestyle=style, linewidth=1.2, label=label)
-
-
-def _stacked(ax, series, bins):
-    """Stacked histogram as one filled step outline per series: a handful of artists instead of
-    a patch per bar, which is what keeps the report fast. The StepPatch is what ``ax.stairs``
-    makes, added without its data-limit update (the limits are set here)."""
-    from matplotlib.patches import StepPatch
-
-    base = np.zeros(len(bins) - 1)
-    for values, colour, label in series:
-        counts = np.histogram(np.asarray(values, dtype=float), bins=bins)[0].astype(float)
-        if not counts.any():
-            continue
-        ax.add_artist(StepPatch(base + counts, bins, baseline=base.copy(), fill=True,
-                                linewidth=0, facecolor=colour, label=label))
-        base = base + counts
-    ax.set_xlim(bins[0], bins[-1])
-    ax.set_ylim(0.0, max(float(base.max()), 1.0) * 1.08)
-
-
+VIEW_WIDTH = 1100  # px; the view's height follows the mesh's extent (400 to 900 px)
+HISTOGRAM_SIZE = (990, 612)  # px of the 2 x 2 histograms
+VIEW_PT = 100.0 / 72.0  # px per point in the view (the line widths of the earlier PNG at 100 dpi)
+HIST_PT = 90.0 / 72.0  # px per point in the histograms (earlier PNG at 90 dpi)
+QUAD_COLOUR, TRIANGLE_COLOUR = "#5c8fd6", "#f0a030"
+LINE_COLOURS = {"red": "#ff0000", "green": "#008000", "magenta": "#ff00ff", "black": "#000000"}
 HISTOGRAM_PANELS = (("Corner angles", "angle (degrees)"),
                     ("Edge ratio (shortest / longest)", "edge ratio"),
                     ("eta of quads", "eta"),
                     ("SICN (signed inverse condition number)", "SICN"))
+PATH_CHUNK = 2000  # polygons a <path> at most (Qt's SVG reader stops at 65,535 numbers a path)
+_QUAD_PATH = "M%.1f %.1fl%.1f %.1f %.1f %.1f %.1f %.1fz"
+_TRIANGLE_PATH = "M%.1f %.1fl%.1f %.1f %.1f %.1fz"
 
 
-def histogram_figure():
-    """The histograms' figure before any data: 2 x 2 titled, labelled panels. Laying it out is a
-    third of the histograms' cost, so the background renderer does it while it waits."""
-    fig = _figure_class()(figsize=(11.0, 6.8))
-    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.08, top=0.95, wspace=0.18, hspace=0.32)
-    axes = []
-    for position, (title, xlabel) in enumerate(HISTOGRAM_PANELS, start=1):
-        ax = fig.add_subplot(2, 2, position)
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel(xlabel, fontsize=9)
-        ax.set_ylabel("count", fontsize=9)
-        ax.tick_params(labelsize=8)
-        axes.append(ax)
-    return fig, axes
+def _rgb(colour):
+    """(3,) floats in [0, 1] of a "#rrggbb" colour."""
+    return np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)], dtype=float) / 255.0
 
 
-def histograms_png(quality, options=None, figure=None):
-    """PNG bytes of one 2 x 2 figure: corner angle, edge ratio, eta and SICN histograms, with the
-    class limits drawn as vertical lines (one figure: a quarter of the drawing overhead).
-    ``figure``: an unused ``histogram_figure()`` to draw into (default: a new one)."""
-    options = options or MeshOptions()
-    fig, axes = figure or histogram_figure()
-    is_quad = quality.is_quad
-    quad_colour, tri_colour = "#5c8fd6", "#f0a030"
+def _compact(data):
+    """SVG path data without the ".0" of whole numbers and the space before a minus: the
+    numbers come from "%.1f", so ".0" before a non-digit is always a whole number's."""
+    data = data.replace(" -", "-")
+    for end in (" ", "-", "l", "z", "M"):
+        data = data.replace(".0" + end, end)
+    return data[:-2] if data.endswith(".0") else data
 
-    top = 180.0
-    if quality.n_elements:
-        top = max(top, float(np.nanmax(quality.angles)))
-    ax = axes[0]
-    _stacked(ax, [(quality.angles[is_quad].reshape(-1), quad_colour, "quad corners"),
-                  (quality.angles[~is_quad, :3].reshape(-1), tri_colour, "triangle corners")],
-             np.arange(0.0, top + 2.5, 2.5))
-    _limit_lines(ax, [(quality_mod.CS_MIN_ANGLE, "red", "-", "class limits 45 / 135"),
-                      (quality_mod.CS_MAX_ANGLE, "red", "-", None),
-                      (quality_mod.REGULAR_MIN_ANGLE, "green", "--", "regular quad 80 / 100"),
-                      (quality_mod.REGULAR_MAX_ANGLE, "green", "--", None),
-                      (options.degenerate_angle, "magenta", ":", "degenerate triangle")])
-    ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
 
-    ax = axes[1]
-    _stacked(ax, [(quality.edge_ratio[is_quad], quad_colour, "quads"),
-                  (quality.edge_ratio[~is_quad], tri_colour, "triangles")],
-             np.linspace(0.0, 1.0, 51))
-    _limit_lines(ax, [(quality_mod.CS_QUAD_RATIO, "red", "-", "quad limit 1/3"),
-                      (quality_mod.CS_TRIANGLE_RATIO, "red", "--", "triangle limit 1/5"),
-                      (options.degenerate_ratio, "magenta", ":", "degenerate triangle")])
-    ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
+def _tenths(values):
+    """Values rounded to 0.1 (as floats that "%.1f" prints exactly)."""
+    return np.round(np.asarray(values, dtype=float) * 10.0) / 10.0 + 0.0  # + 0.0: no "-0"
 
-    ax = axes[2]
-    _stacked(ax, [(quality.eta[is_quad], quad_colour, "quads")], np.linspace(0.0, 1.0, 51))
-    regular_eta = 1.0 - (quality_mod.REGULAR_MAX_ANGLE - 90.0) / 90.0
-    class_eta = 1.0 - (quality_mod.CS_MAX_ANGLE - 90.0) / 90.0
-    lines = [(class_eta, "red", "-", "class angle limit (eta 0.5)"),
-             (regular_eta, "green", "--", "regular (eta > 0.889)")]
-    if quality.n_quads:
-        lines.append((float(np.mean(quality.eta[is_quad])), "black", ":", "eta bar"))
-    _limit_lines(ax, lines)
-    ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
 
-    low = min(0.0, float(np.min(quality.sicn))) if quality.n_elements else 0.0
-    ax = axes[3]
-    _stacked(ax, [(quality.sicn[is_quad], quad_colour, "quads"),
-                  (quality.sicn[~is_quad], tri_colour, "triangles")],
-             np.linspace(low, 1.0, 51))
-    lines = [(0.0, "red", "-", "inverted (<= 0)")]
-    if quality.n_elements:
-        lines.append((float(np.mean(quality.sicn)), "black", ":", "mean"))
-    _limit_lines(ax, lines)
-    ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
-    return _png(fig, dpi=90)
+def _polygon_data(xy, corners, starts=(0,)):
+    """SVG path data of polygons, one "M x y l dx dy ... z" each: ``xy`` (n, 4, 2) px,
+    ``corners`` (n,) 3 or 4 (a triangle's 4th point is ignored). The relative moves are the
+    differences of the coordinates rounded to 0.1 px, so the rounding does not add up along a
+    polygon. One string for each run of polygons beginning at the indices ``starts``."""
+    n = len(xy)
+    if not n:
+        return [""]
+    tenths = np.round(np.asarray(xy, dtype=float) * 10.0)
+    moves = tenths.copy()
+    moves[:, 1:] -= tenths[:, :-1]
+    keep = np.arange(4)[None, :] < np.asarray(corners)[:, None]
+    values = (moves[keep] / 10.0 + 0.0).ravel().tolist()
+    formats = np.where(np.asarray(corners) == 4, _QUAD_PATH, _TRIANGLE_PATH).tolist()
+    for start in starts[1:]:
+        formats[start] = "|" + formats[start]
+    return _compact("".join(formats) % tuple(values)).split("|")
+
+
+def _segment_data(xy):
+    """SVG path data of (n, 2, 2) px line segments, one "M x y l dx dy" each, in strings of at
+    most PATH_CHUNK segments."""
+    tenths = np.round(np.asarray(xy, dtype=float) * 10.0)
+    tenths[:, 1] -= tenths[:, 0]
+    values = (tenths / 10.0 + 0.0).reshape(len(xy), 4)
+    return [_compact("M%.1f %.1fl%.1f %.1f" * len(chunk) % tuple(chunk.ravel().tolist()))
+            for chunk in np.split(values, np.arange(PATH_CHUNK, len(values), PATH_CHUNK))]
+
+
+def _text(x, y, text, size, anchor="middle", extra=""):
+    return '<text x="{:.1f}" y="{:.1f}" font-size="{:.1f}" text-anchor="{}"{}>{}</text>'.format(
+        x, y, size, anchor, extra, html.escape(str(text)))
 
 
 def _view_axes(elevation=25.0, azimuth=-60.0):
@@ -291,57 +210,73 @@ def _shade(colours, normals, towards):
     return np.clip(colours * light[:, None], 0.0, 1.0)
 
 
-def view_figure(elevation=25.0, azimuth=-60.0):
-    """The mesh view's figure before any data: one borderless, equal-aspect axes with the colour
-    legend and the x / y / z triad (its height is set when the mesh's extent is known)."""
-    from matplotlib.patches import Patch
-
-    right, up, _ = _view_axes(elevation, azimuth)
-    fig = _figure_class()(figsize=(11.0, 6.0))
-    ax = fig.add_axes([0.0, 0.0, 1.0, 1.0])
-    ax.set_axis_off()
-    ax.set_aspect("equal")
-    _axis_triad(ax, right, up)
-    handles = [Patch(color=COLOURS["regular"], label="regular quad"),
-               Patch(color=COLOURS["other"], label="other conforming"),
-               Patch(color=COLOURS["bad"], label="non-conforming"),
-               Patch(color=COLOURS["degenerate"], label="degenerate triangle"),
-               Patch(color=COLOURS["beam"], label="beam")]
-    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
-    return fig, ax, (elevation, azimuth)
+VIEW_LEGEND = (("regular", "regular quad"), ("other", "other conforming"),
+               ("bad", "non-conforming"), ("degenerate", "degenerate triangle"), ("beam", "beam"))
 
 
-def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-60.0, seed=0,
-                    figure=None):
-    """PNG bytes of an orthographic, painter-sorted view of the mesh and a note saying what is
-    drawn. Colours: non-conforming red, degenerate triangles magenta, regular quads green, other
-    elements light grey, beams dark blue. Above ``limit`` shells only the non-conforming ones are
-    filled, over the edges of a random subsample of the others.
+def _view_legend(width):
+    """The colour legend in the upper right corner."""
+    size, row = 8.0 * VIEW_PT, 15.0
+    box_w = 40.0 + 0.6 * size * max(len(label) for _, label in VIEW_LEGEND)
+    x0, y0 = width - box_w - 6.0, 6.0
+    out = ['<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" rx="3" fill="#fff" '
+           'fill-opacity="0.85" stroke="#ccc"/>'.format(x0, y0, box_w, row * len(VIEW_LEGEND)
+                                                         + 8.0)]
+    for i, (key, label) in enumerate(VIEW_LEGEND):
+        y = y0 + 6.0 + row * i
+        out.append('<rect x="{:.1f}" y="{:.1f}" width="22" height="8" fill="{}"/>'.format(
+            x0 + 6.0, y + 3.0, COLOURS[key]))
+        out.append(_text(x0 + 34.0, y + 11.0, label, size, "start"))
+    return out
 
-    The projection and depth sort are done in numpy and drawn as one 2D path collection: the
-    same picture as mplot3d's Poly3DCollection, whose per-polygon Python sort is too slow here.
-    ``figure``: an unused ``view_figure()`` of the same elevation and azimuth (default: new)."""
-    from matplotlib import colors as mcolors
 
-    if figure is None or figure[2] != (elevation, azimuth):
-        figure = view_figure(elevation, azimuth)
-    fig, ax, _ = figure
+def _axis_triad(height, right, up):
+    """Small x / y / z arrows in the lower left corner, so that the view's orientation is
+    readable (their screen directions are the projections of the unit vectors)."""
+    origin = np.array([0.06 * VIEW_WIDTH, 0.92 * height])
+    length, head = 40.0, 7.0
+    arrows, labels = [], []
+    for axis, name in enumerate("xyz"):
+        d = np.array([right[axis], -up[axis]]) * length  # screen y points down
+        tip = origin + d
+        arrows.append("M{:.1f} {:.1f}L{:.1f} {:.1f}".format(*origin, *tip))
+        norm = float(np.hypot(*d))
+        if norm > 1.0:
+            back = -d / norm * head
+            for sign in (1.0, -1.0):
+                c, s = math.cos(sign * 0.45), math.sin(sign * 0.45)
+                wing = tip + np.array([c * back[0] - s * back[1], s * back[0] + c * back[1]])
+                arrows.append("M{:.1f} {:.1f}L{:.1f} {:.1f}".format(*tip, *wing))
+        at = origin + 1.3 * d
+        labels.append(_text(at[0], at[1] + 4.0, name, 9.0 * VIEW_PT))
+    return ['<path fill="none" stroke="#000" stroke-width="{:.2f}" d="{}"/>'.format(
+        VIEW_PT, _compact("".join(arrows)))] + labels
+
+
+def mesh_view_svg(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-60.0, seed=0):
+    """(svg, note): an orthographic, painter-sorted (far to near) view of the mesh, as inline SVG
+    text, and a note saying what is drawn. Colours: non-conforming red, degenerate triangles
+    magenta, regular quads green, other elements light grey, each shaded by its normal; beams
+    dark blue. Above ``limit`` shells only the non-conforming ones are filled, over the edges of
+    a random subsample of the others. One <path> per run of equal colour in painter order keeps
+    the SVG small and the drawing order right."""
     right, up, towards = _view_axes(elevation, azimuth)
     n_quads = quality.n_quads
     cells = np.zeros((quality.n_elements, 4), dtype=np.int64)
     cells[:n_quads] = mesh.quads
     if quality.n_triangles:
         cells[n_quads:, :3] = mesh.triangles
-        cells[n_quads:, 3] = mesh.triangles[:, 2]  # a repeated corner closes the triangle
-    screen = np.stack([mesh.nodes @ right, mesh.nodes @ up], axis=1)
-    depth = mesh.nodes @ towards
+        cells[n_quads:, 3] = mesh.triangles[:, 2]
+    corners = np.where(np.arange(quality.n_elements) < n_quads, 4, 3)
+    nodes = np.asarray(mesh.nodes, dtype=float)
+    screen = np.stack([nodes @ right, nodes @ up], axis=1)
+    depth = nodes @ towards
 
     bad = ~quality.conforming
     category = np.where(quality.regular, 1, 0)
     category = np.where(bad, 2, category)
     category = np.where(quality.degenerate, 3, category)
-    palette = np.array([mcolors.to_rgb(COLOURS[k])
-                        for k in ("other", "regular", "bad", "degenerate")])
+    palette = np.array([_rgb(COLOURS[k]) for k in ("other", "regular", "bad", "degenerate")])
 
     filled = np.arange(quality.n_elements)
     wire = np.zeros(0, dtype=np.int64)
@@ -360,257 +295,226 @@ def render_mesh_png(mesh, quality, limit=RENDER_LIMIT, elevation=25.0, azimuth=-
         note = "All {:,} shell elements and {:,} beams drawn.".format(quality.n_elements,
                                                                       len(mesh.beams))
 
-    u_all = screen[:, 0] if len(screen) else np.zeros(1)
-    v_all = screen[:, 1] if len(screen) else np.zeros(1)
-    width = float(np.ptp(u_all)) or 1.0
-    height = float(np.ptp(v_all)) or 1.0
-    fig_w = 11.0
-    fig_h = float(np.clip(fig_w * height / width, 4.0, 9.0))
-    fig.set_size_inches(fig_w, fig_h)
-    pad = 0.03 * max(width, height)
-    ax.set_xlim(u_all.min() - pad, u_all.max() + pad)
-    ax.set_ylim(v_all.min() - pad, v_all.max() + pad)
+    lo = screen.min(axis=0) if len(screen) else np.zeros(2)
+    hi = screen.max(axis=0) if len(screen) else np.zeros(2)
+    extent = np.where(hi - lo > 0.0, hi - lo, 1.0)
+    height = int(round(float(np.clip(VIEW_WIDTH * extent[1] / extent[0], 400.0, 900.0))))
+    pad = 0.03 * float(extent.max())
+    scale = min(VIEW_WIDTH / (extent[0] + 2 * pad), height / (extent[1] + 2 * pad))
+    centre = (lo + hi) / 2.0
+    px = np.empty_like(screen)
+    px[:, 0] = VIEW_WIDTH / 2.0 + (screen[:, 0] - centre[0]) * scale
+    px[:, 1] = height / 2.0 - (screen[:, 1] - centre[1]) * scale
 
-    # The limits are fixed above, so the collections skip the data-limit update (autolim).
+    out = ['<svg viewBox="0 0 {w} {h}" width="{w}" height="{h}" '
+           'style="max-width:100%;height:auto" font-family="DejaVu Sans,Arial,sans-serif" '
+           'role="img" aria-label="mesh view">'.format(w=VIEW_WIDTH, h=height),
+           '<rect width="{}" height="{}" fill="#fff"/>'.format(VIEW_WIDTH, height)]
     drawn = len(filled) + len(wire)
-    linewidth = 0.35 if drawn < 3000 else 0.2 if drawn < 15000 else 0.1
+    linewidth = (0.35 if drawn < 3000 else 0.2 if drawn < 15000 else 0.1) * VIEW_PT
     if len(wire):
-        segments = screen[cells[wire]]
-        ax.add_collection(_collection(np.concatenate([segments, segments[:, :1]], axis=1),
-                                      False, edgecolors="#9a9a9a", linewidths=0.15, zorder=1),
-                          autolim=False)
+        chunks = _polygon_data(px[cells[wire]], corners[wire],
+                               list(range(0, len(wire), PATH_CHUNK)))
+        out.append('<g fill="none" stroke="#9a9a9a" stroke-width="{:.2f}">'.format(
+            0.15 * VIEW_PT))
+        out.extend('<path d="{}"/>'.format(data) for data in chunks)
+        out.append("</g>")
     if len(filled):
         polygons = cells[filled]
         order = np.argsort(depth[polygons].mean(axis=1), kind="stable")  # far to near
         polygons, chosen = polygons[order], filled[order]
-        points = mesh.nodes[polygons]
+        points = nodes[polygons]
         normals = np.cross(points[:, 2] - points[:, 0], points[:, 3] - points[:, 1])
         tri = chosen >= n_quads
         normals[tri] = np.cross(points[tri, 1] - points[tri, 0], points[tri, 2] - points[tri, 0])
         normals = normals / np.maximum(np.linalg.norm(normals, axis=1), 1e-300)[:, None]
-        faces = _shade(palette[category[chosen]], normals, towards)
-        ax.add_collection(_collection(screen[polygons], True, facecolors=faces,
-                                      edgecolors=COLOURS["edge"], linewidths=linewidth,
-                                      zorder=2), autolim=False)
+        rgb = np.round(_shade(palette[category[chosen]], normals, towards) * 255.0)
+        packed = (rgb.astype(np.int64) * np.array([65536, 256, 1])).sum(axis=1)
+        starts = np.union1d(np.flatnonzero(np.r_[True, packed[1:] != packed[:-1]]),
+                            np.arange(0, len(packed), PATH_CHUNK))
+        xy = px[polygons]
+        # one winding for all: overlapping subpaths of one <path> then never cancel (nonzero)
+        area = ((xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1])
+                - (xy[:, 2, 0] - xy[:, 0, 0]) * (xy[:, 1, 1] - xy[:, 0, 1]))
+        flip = area < 0.0
+        xy[flip & ~tri] = xy[flip & ~tri][:, ::-1]
+        xy[flip & tri, :3] = xy[flip & tri, 2::-1]
+        runs = _polygon_data(xy, corners[chosen], starts.tolist())
+        out.append('<g stroke="{}" stroke-width="{:.2f}" stroke-linejoin="round">'.format(
+            COLOURS["edge"], linewidth))
+        out.extend('<path fill="#{:06x}" d="{}"/>'.format(colour, data)
+                   for colour, data in zip(packed[starts].tolist(), runs))
+        out.append("</g>")
     if len(mesh.beams):
-        ax.add_collection(_collection(screen[mesh.beams], False, edgecolors=COLOURS["beam"],
-                                      linewidths=1.2, zorder=3), autolim=False)
-    return _png(fig, dpi=100), note
+        out.append('<g fill="none" stroke="{}" stroke-width="{:.2f}" stroke-linecap="round">'
+                   .format(COLOURS["beam"], 1.2 * VIEW_PT))
+        out.extend('<path d="{}"/>'.format(data)
+                   for data in _segment_data(px[np.asarray(mesh.beams, dtype=np.int64)]))
+        out.append("</g>")
+    out.extend(_axis_triad(height, right, up))
+    out.extend(_view_legend(VIEW_WIDTH))
+    out.append("</svg>")
+    return "\n".join(out), note
 
 
-def _axis_triad(ax, right, up):
-    """Small x / y / z arrows in the lower left corner, so the view's orientation is readable
-    (drawn above the beams, below the legend)."""
-    origin = np.array([0.06, 0.08])
-    for axis, name in enumerate("xyz"):
-        unit = np.zeros(3)
-        unit[axis] = 1.0
-        d = np.array([unit @ right, unit @ up]) * 0.05
-        ax.annotate("", xy=origin + d, xytext=origin, xycoords="axes fraction",
-                    arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.0}, zorder=3.5)
-        ax.annotate(name, xy=origin + 1.25 * d, xycoords="axes fraction", fontsize=9,
-                    ha="center", va="center", zorder=3.5)
+def _ticks(lo, hi, most=9):
+    """Tick values over [lo, hi]: the first step of 1, 2, 2.5, 5 x 10^k that needs at most
+    ``most`` intervals (as matplotlib's default locator picks them), and the tick text."""
+    span = hi - lo if hi > lo else 1.0
+    magnitude = 10.0 ** math.floor(math.log10(span / most))
+    step = next(m * magnitude for m in (1.0, 2.0, 2.5, 5.0, 10.0) if span / (m * magnitude)
+                <= most)
+    decimals = next(d for d in range(8) if abs(round(step, d) - step) < 1e-9 * step)
+    first = math.ceil(lo / step - 1e-9)
+    values = [k * step for k in range(first, int(math.floor(hi / step + 1e-9)) + 1)]
+    return values, ["{:.{}f}".format(v + 0.0, decimals) for v in values]
 
 
-# --- drawing in a background process ------------------------------------------------------------
-
-RENDER_TIMEOUT = 900.0  # s a background renderer may take before the report is drawn in-process
-_WORKER_CODE = "from freecad_shipmesh.core import report; report.serve()"
-_PACKAGE_ROOT = str(pathlib.Path(__file__).resolve().parents[2])
-
-
-def _prepare_worker():
-    """What the background renderer does while it waits: import matplotlib, lay out the two
-    empty figures and draw each once, so that fonts, text layout, tick objects and the PNG
-    encoder are ready when the mesh comes (0.1 s less at the end of the run for 0.17 s of CPU
-    while the caller meshes; drawing again after the data is added gives the same bytes as a
-    fresh figure)."""
-    histograms = histogram_figure()
-    _png(histograms[0], dpi=90)
-    view = view_figure()
-    _png(view[0], dpi=100)
-    return {"histograms": histograms, "view": view}
+_DASHES = {"-": "", "--": ' stroke-dasharray="{:.1f} {:.1f}"'.format(3.7 * 1.2 * HIST_PT,
+                                                                      1.6 * 1.2 * HIST_PT),
+           ":": ' stroke-dasharray="{:.1f} {:.1f}"'.format(1.0 * 1.2 * HIST_PT,
+                                                            1.65 * 1.2 * HIST_PT)}
 
 
-def serve(stdin=None, stdout=None):
-    """The background renderer's main loop (one job): read a pickled {"mesh", "quality",
-    "options", "render"} from stdin, write a pickled {"view": (png, note) or None,
-    "histograms": png or None} (or {"error": traceback}) to stdout. Nothing else may reach the
-    result stream: the process's own stdout is pointed at its stderr."""
-    import pickle
-    import sys
-    import traceback
+def _histogram_panel(box, title, xlabel, series, bins, lines):
+    """SVG elements of one histogram panel in ``box`` (x, y, width, height px): the series
+    (values, colour, label) stacked, each as one filled step outline (empty ones left out), the
+    vertical lines (x, colour, style, label or None), frame, ticks, labels, title, legend."""
+    x0, y0, w, h = box
+    bins = np.asarray(bins, dtype=float)
+    base = np.zeros(len(bins) - 1)
+    layers = []
+    for values, colour, label in series:
+        counts = np.histogram(np.asarray(values, dtype=float), bins=bins)[0].astype(float)
+        if counts.any():
+            layers.append((base.copy(), base + counts, colour, label))
+            base = base + counts
+    top = max(float(base.max()) if len(base) else 0.0, 1.0) * 1.08
+    lo, hi = float(bins[0]), float(bins[-1])
 
-    if stdout is None:
-        stdout = os.fdopen(os.dup(1), "wb")
-        os.dup2(2, 1)
-        sys.stdout = sys.stderr
-    stdin = stdin if stdin is not None else sys.stdin.buffer
-    try:
-        figures = _prepare_worker()
-    except Exception:  # noqa: BLE001 - reported to the parent, which then draws in-process
-        figures = None
-    try:
-        job = pickle.load(stdin)
-    except EOFError:  # the run ended without a mesh (bad input, meshing failed)
-        return
-    try:
-        figures = figures or {"histograms": None, "view": None}
-        mesh, quality, options = job["mesh"], job["quality"], job["options"]
-        result = {"view": None, "histograms": None}
-        if quality.n_elements:
-            if job["render"]:
-                result["view"] = render_mesh_png(mesh, quality, figure=figures["view"])
-            result["histograms"] = histograms_png(quality, options, figure=figures["histograms"])
-    except Exception:  # noqa: BLE001 - any failure goes back to the parent as text
-        result = {"error": traceback.format_exc()}
-    pickle.dump(result, stdout, protocol=pickle.HIGHEST_PROTOCOL)
-    stdout.flush()
+    def sx(v):
+        return x0 + (np.asarray(v, dtype=float) - lo) / (hi - lo) * w
+
+    def sy(c):
+        return y0 + h - np.asarray(c, dtype=float) / top * h
+
+    out = ['<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" fill="#fff"/>'.format(
+        x0, y0, w, h)]
+    xs = sx(bins)
+    for below, above, colour, _ in layers:
+        outline = np.concatenate([
+            np.stack([np.repeat(xs, 2)[1:-1], np.repeat(sy(above), 2)], axis=1),
+            np.stack([np.repeat(xs, 2)[1:-1], np.repeat(sy(below), 2)], axis=1)[::-1]])
+        out.append('<path fill="{}" d="M{}Z"/>'.format(colour, _compact(
+            " ".join(["%.1f %.1f"] * len(outline)) % tuple(_tenths(outline).ravel().tolist()))))
+    for x, colour, style, _ in lines:
+        if lo <= x <= hi:
+            out.append('<path stroke="{}" stroke-width="{:.1f}"{} d="M{:.1f} {:.1f}V{:.1f}"/>'
+                       .format(LINE_COLOURS[colour], 1.2 * HIST_PT, _DASHES[style], float(sx(x)),
+                               y0, y0 + h))
+    tick, size = 3.5 * HIST_PT, 8.0 * HIST_PT
+    marks = []
+    values, texts = _ticks(lo, hi)
+    for v, text in zip(values, texts):
+        x = float(sx(v))
+        marks.append("M{:.1f} {:.1f}v{:.1f}".format(x, y0 + h, tick))
+        out.append(_text(x, y0 + h + tick + size + 1.0, text, size))
+    values, texts = _ticks(0.0, top)
+    for v, text in zip(values, texts):
+        y = float(sy(v))
+        marks.append("M{:.1f} {:.1f}h{:.1f}".format(x0, y, -tick))
+        out.append(_text(x0 - tick - 2.0, y + 0.35 * size, text, size, "end"))
+    label_room = tick + 6.0 + 0.6 * size * max(len(t) for t in texts)
+    out.append('<path fill="none" stroke="#000" stroke-width="{:.1f}" d="{}"/>'.format(
+        0.8 * HIST_PT, "".join(marks)))
+    out.append('<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" fill="none" '
+               'stroke="#000" stroke-width="{:.1f}"/>'.format(x0, y0, w, h, 0.8 * HIST_PT))
+    out.append(_text(x0 + w / 2.0, y0 + h + tick + 2.0 * size + 6.0, xlabel, 9.0 * HIST_PT))
+    ylabel_x = x0 - label_room - 4.0
+    out.append(_text(ylabel_x, y0 + h / 2.0, "count", 9.0 * HIST_PT,
+                     extra=' transform="rotate(-90 {:.1f} {:.1f})"'.format(ylabel_x,
+                                                                          y0 + h / 2.0)))
+    out.append(_text(x0 + w / 2.0, y0 - 7.0, title, 10.0 * HIST_PT))
+    out.extend(_histogram_legend(x0 + 6.0, y0 + 6.0, layers, lines))
+    return out
 
 
-class Renderer:
-    """report.html's two pictures drawn by a separate Python process, so that importing
-    matplotlib (0.6 s CPU), laying out the figures and drawing them run on the other core while
-    the caller refines, meshes and writes its files.
+def _histogram_legend(x0, y0, layers, lines):
+    """The legend in a panel's upper left corner: a swatch per series, a line sample per
+    labelled line."""
+    entries = [("bar", colour, None, label) for _, _, colour, label in layers]
+    entries += [("line", colour, style, label) for _, colour, style, label in lines if label]
+    if not entries:
+        return []
+    size, row = 7.0 * HIST_PT, 12.0
+    box_w = 36.0 + 0.58 * size * max(len(e[3]) for e in entries)
+    out = ['<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" rx="2" fill="#fff" '
+           'fill-opacity="0.8" stroke="#ccc"/>'.format(x0, y0, box_w, row * len(entries) + 6.0)]
+    for i, (kind, colour, style, label) in enumerate(entries):
+        y = y0 + 3.0 + row * i + row / 2.0
+        if kind == "bar":
+            out.append('<rect x="{:.1f}" y="{:.1f}" width="20" height="6" fill="{}"/>'.format(
+                x0 + 5.0, y - 3.0, colour))
+        else:
+            out.append('<path stroke="{}" stroke-width="{:.1f}"{} d="M{:.1f} {:.1f}h20"/>'.format(
+                LINE_COLOURS[colour], 1.2 * HIST_PT, _DASHES[style], x0 + 5.0, y))
+        out.append(_text(x0 + 30.0, y + 0.35 * size, label, size, "start"))
+    return out
 
-    ``Renderer.start()`` as early as possible (the process imports matplotlib and waits);
-    ``submit(mesh, quality, options, render)`` when the mesh is measured (returns at once: a
-    thread feeds the pipe); ``pictures()`` waits for the PNGs and returns the dict that
-    ``write_report_html(pictures=...)`` takes. When no process was started (``mode`` says
-    why) or it failed (crashed, timed out: ``error`` says how), ``pictures()`` returns None and
-    the report is drawn in-process as before: the pictures are the same bytes either way."""
 
-    def __init__(self, process=None, mode=None):
-        self.process = process
-        self.mode = mode or ("background process" if process is not None else "in-process")
-        self.error = None  # why a started process delivered nothing
-        self._stderr = None
-        self._feeder = None
-        self._result = None
+def histograms_svg(quality, options=None):
+    """Inline SVG of the 2 x 2 histograms: corner angles, edge ratio, eta and SICN of quads and
+    triangles stacked, with the class limits as vertical lines."""
+    options = options or MeshOptions()
+    is_quad = quality.is_quad
+    width, height = HISTOGRAM_SIZE
+    left, right, bottom, top_margin, wspace, hspace = 0.07, 0.985, 0.08, 0.95, 0.18, 0.32
+    panel_w = (right - left) * width / (2.0 + wspace)
+    panel_h = (top_margin - bottom) * height / (2.0 + hspace)
+    boxes = [(left * width + col * panel_w * (1.0 + wspace),
+              (1.0 - top_margin) * height + row * panel_h * (1.0 + hspace), panel_w, panel_h)
+             for row in (0, 1) for col in (0, 1)]
 
-    @classmethod
-    def start(cls):
-        """A renderer process when it can help, else a Renderer whose ``pictures()`` is None
-        (the report is then drawn in-process; ``mode`` says why). It helps wherever this
-        process may use 2 CPUs, even busy ones (measured on G1 with 0, 1 and 2 other CPU-bound
-        jobs on 2 cores: benchmarks/PROFILE.md); on 1 CPU it would only add its own start.
-        SHIPMESH_RENDER_PROCESS=0 switches it off; it is never started when this interpreter
-        is not a plain python (inside FreeCAD's GUI)."""
-        import subprocess
-        import sys
-        import tempfile
-
-        if os.environ.get("SHIPMESH_RENDER_PROCESS", "1") == "0":
-            return cls(mode="in-process (SHIPMESH_RENDER_PROCESS=0)")
-        if not os.path.basename(sys.executable or "").startswith("python"):
-            return cls(mode="in-process ({} is not a python interpreter)".format(
-                sys.executable))
-        try:
-            cpus = len(os.sched_getaffinity(0))
-        except AttributeError:
-            cpus = os.cpu_count() or 1
-        if cpus < 2:
-            return cls(mode="in-process (one CPU)")
-        env = dict(os.environ)
-        env.setdefault("OPENBLAS_NUM_THREADS", "1")  # numpy's BLAS threads would only spin
-        env["PYTHONPATH"] = os.pathsep.join([_PACKAGE_ROOT] + [
-            p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-        stderr = tempfile.TemporaryFile()
-        try:
-            process = subprocess.Popen([sys.executable, "-c", _WORKER_CODE],
-                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                       stderr=stderr, env=env, close_fds=True)
-        except OSError as exc:
-            stderr.close()
-            return cls(mode="in-process (could not start the renderer: {})".format(exc))
-        renderer = cls(process)
-        renderer._stderr = stderr
-        return renderer
-
-    def submit(self, mesh, quality, options=None, render=True):
-        """Hand the measured mesh to the process (pickled and written by a thread)."""
-        import pickle
-        import threading
-
-        if self.process is None or self._feeder is not None:
-            return
-        job = {"mesh": mesh, "quality": quality, "options": options, "render": bool(render)}
-
-        def feed():
-            try:
-                self.process.stdin.write(pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL))
-                self.process.stdin.close()
-            except (OSError, ValueError, pickle.PicklingError) as exc:
-                self.error = "could not hand the mesh to the renderer: {}".format(exc)
-
-        self._feeder = threading.Thread(target=feed, name="shipmesh-render-feed", daemon=True)
-        self._feeder.start()
-
-    def pictures(self, timeout=RENDER_TIMEOUT):
-        """{"view": (png, note) or None, "histograms": png or None} from the process, or None
-        (``error`` says why) when it did not deliver within ``timeout`` seconds."""
-        import pickle
-        import threading
-
-        if self._result is not None or self.process is None or self._feeder is None:
-            return self._result
-        out = {}
-
-        def read():
-            try:
-                out["data"] = self.process.stdout.read()
-            except (OSError, ValueError) as exc:
-                out["exc"] = exc
-
-        reader = threading.Thread(target=read, name="shipmesh-render-read", daemon=True)
-        reader.start()
-        reader.join(timeout)
-        self._feeder.join(1.0)
-        if reader.is_alive():
-            self.error = "the renderer took more than {:.0f} s".format(timeout)
-            self.close()
-            return None
-        self.process.wait()
-        result = None
-        if out.get("data"):
-            try:
-                result = pickle.loads(out["data"])
-            except (pickle.UnpicklingError, EOFError, ValueError, TypeError) as exc:
-                self.error = "unreadable renderer result: {}".format(exc)
-        if result is None and self.error is None:
-            self.error = "the renderer exited with code {}: {}".format(
-                self.process.returncode, self._stderr_tail())
-        elif result is not None and "error" in result:
-            self.error = "the renderer failed: {}".format(result["error"].strip()[-600:])
-            result = None
-        self._result = result
-        self.close()
-        return result
-
-    def _stderr_tail(self):
-        if self._stderr is None:
-            return ""
-        try:
-            self._stderr.seek(0)
-            return self._stderr.read()[-600:].decode("utf-8", "replace").strip()
-        except (OSError, ValueError):
-            return ""
-
-    def close(self):
-        """Stop the process if it still runs (the run ended without asking for pictures)."""
-        process, self.process = self.process, None
-        if process is not None:
-            if process.poll() is None:
-                process.kill()
-            process.wait()
-            for stream in (process.stdin, process.stdout):
-                try:
-                    stream.close()
-                except (OSError, ValueError):
-                    pass
-        if self._stderr is not None:
-            self._stderr.close()
-            self._stderr = None
+    top = 180.0
+    if quality.n_elements:
+        top = max(top, float(np.nanmax(quality.angles)))
+    regular_eta = 1.0 - (quality_mod.REGULAR_MAX_ANGLE - 90.0) / 90.0
+    class_eta = 1.0 - (quality_mod.CS_MAX_ANGLE - 90.0) / 90.0
+    eta_lines = [(class_eta, "red", "-", "class angle limit (eta 0.5)"),
+                 (regular_eta, "green", "--", "regular (eta > 0.889)")]
+    if quality.n_quads:
+        eta_lines.append((float(np.mean(quality.eta[is_quad])), "black", ":", "eta bar"))
+    low = min(0.0, float(np.min(quality.sicn))) if quality.n_elements else 0.0
+    sicn_lines = [(0.0, "red", "-", "inverted (<= 0)")]
+    if quality.n_elements:
+        sicn_lines.append((float(np.mean(quality.sicn)), "black", ":", "mean"))
+    panels = [
+        ([(quality.angles[is_quad].reshape(-1), QUAD_COLOUR, "quad corners"),
+          (quality.angles[~is_quad, :3].reshape(-1), TRIANGLE_COLOUR, "triangle corners")],
+         np.arange(0.0, top + 2.5, 2.5),
+         [(quality_mod.CS_MIN_ANGLE, "red", "-", "class limits 45 / 135"),
+          (quality_mod.CS_MAX_ANGLE, "red", "-", None),
+          (quality_mod.REGULAR_MIN_ANGLE, "green", "--", "regular quad 80 / 100"),
+          (quality_mod.REGULAR_MAX_ANGLE, "green", "--", None),
+          (options.degenerate_angle, "magenta", ":", "degenerate triangle")]),
+        ([(quality.edge_ratio[is_quad], QUAD_COLOUR, "quads"),
+          (quality.edge_ratio[~is_quad], TRIANGLE_COLOUR, "triangles")],
+         np.linspace(0.0, 1.0, 51),
+         [(quality_mod.CS_QUAD_RATIO, "red", "-", "quad limit 1/3"),
+          (quality_mod.CS_TRIANGLE_RATIO, "red", "--", "triangle limit 1/5"),
+          (options.degenerate_ratio, "magenta", ":", "degenerate triangle")]),
+        ([(quality.eta[is_quad], QUAD_COLOUR, "quads")], np.linspace(0.0, 1.0, 51), eta_lines),
+        ([(quality.sicn[is_quad], QUAD_COLOUR, "quads"),
+          (quality.sicn[~is_quad], TRIANGLE_COLOUR, "triangles")],
+         np.linspace(low, 1.0, 51), sicn_lines)]
+    out = ['<svg viewBox="0 0 {w} {h}" width="{w}" height="{h}" '
+           'style="max-width:100%;height:auto" font-family="DejaVu Sans,Arial,sans-serif" '
+           'role="img" aria-label="histograms">'.format(w=width, h=height),
+           '<rect width="{}" height="{}" fill="#fff"/>'.format(width, height)]
+    for box, (title, xlabel), (series, bins, lines) in zip(boxes, HISTOGRAM_PANELS, panels):
+        out.extend(_histogram_panel(box, title, xlabel, series, bins, lines))
+    out.append("</svg>")
+    return "\n".join(out)
 
 
 # --- HTML ---------------------------------------------------------------------------------------
@@ -623,7 +527,7 @@ th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
 th { background: #f0f0f0; } td.l, th.l { text-align: left; }
 .mine { background: #fff7d6; font-weight: bold; } .match { background: #e8f1ff; }
 .pass { color: #1b7f2a; font-weight: bold; } .fail { color: #c62828; font-weight: bold; }
-.note { color: #555; font-size: 0.85em; } .grid img { margin: 0.3em; border: 1px solid #ddd; }
+.note { color: #555; font-size: 0.85em; } .pic svg { border: 1px solid #ddd; }
 code { font-size: 0.85em; }
 """
 
@@ -642,12 +546,6 @@ def _fmt(value, spec="{:.3g}"):
             return "&ndash;"
         return _e(spec.format(value))
     return _e(value)
-
-
-def _img(png, alt, width=None):
-    style = ' style="max-width:100%{}"'.format(";width:{}px".format(width) if width else "")
-    return '<img alt="{}" src="data:image/png;base64,{}"{}>'.format(
-        _e(alt), base64.b64encode(png).decode("ascii"), style)
 
 
 def reference_key(source):
@@ -758,16 +656,14 @@ def _plate_table(plates):
 
 
 def write_report_html(path, mesh, quality, options=None, timings=None, summary=None, checks=None,
-                      title=None, source=None, reference=None, render=None, pictures=None):
+                      title=None, source=None, reference=None, render=None):
     """Write report.html: indicators beside the targets, checks, mesh view, histograms, defect
-    and plate tables, options and timings, all in one file (PNG images inlined as base64).
+    and plate tables, options and timings, all in one file (the pictures inline SVG).
 
     ``quality`` is ``core.quality.element_quality(mesh)``; ``summary`` and ``checks`` are
     computed when not given. ``reference`` ("G1", "G2", "W1") highlights the matching targets;
     by default it is guessed from ``source`` (the input path). ``render`` (default
-    ``options.render``) switches the mesh view off. ``pictures``: what ``Renderer.pictures()``
-    returned for this mesh (the images drawn elsewhere); what it lacks is drawn here. Returns
-    the path."""
+    ``options.render``) switches the mesh view off. Returns the path."""
     options = options if options is not None else MeshOptions()
     opts = options if isinstance(options, MeshOptions) else None
     if summary is None:
@@ -795,21 +691,18 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
     parts.append(_checks_table(checks))
 
     parts.append("<h2>Mesh</h2>")
-    pictures = pictures or {}
     if draw and quality.n_elements:
-        png, note = pictures.get("view") or render_mesh_png(mesh, quality)
-        parts.append(_img(png, "mesh view"))
+        svg, note = mesh_view_svg(mesh, quality)
+        parts.append('<div class="pic">{}</div>'.format(svg))
         parts.append('<p class="note">{} Orthographic view from elevation 25&deg;, azimuth '
                      "-60&deg;.</p>".format(_e(note)))
     else:
         parts.append('<p class="note">Mesh view not drawn ({}).</p>'.format(
             "no shell element" if draw else "render option off"))
 
-    parts.append('<h2>Distributions</h2><div class="grid">')
+    parts.append("<h2>Distributions</h2>")
     if quality.n_elements:
-        parts.append(_img(pictures.get("histograms") or histograms_png(quality, opts),
-                          "histograms", 1000))
-    parts.append("</div>")
+        parts.append('<div class="pic">{}</div>'.format(histograms_svg(quality, opts)))
 
     parts.append("<h2>Defects: clusters of non-conforming elements</h2>")
     parts.append('<p class="note">Elements that touch through a node form one cluster; worst '
