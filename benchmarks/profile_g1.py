@@ -130,8 +130,8 @@ def one_run(input_path, outdir):
             (gmsh.model.mesh, "generate", "mesh: gmsh generate(2)"),
             (mesher, "_extract", "mesh: extract arrays (_extract, incl. SICN)"),
             (mesher, "_sicn", "mesh: getElementQualities (SICN, in _extract)"),
-            (mesher, "both_recombinations", "mesh: both_recombinations (fork, 2 cores)"),
-            (mesher, "retry_recombination", "mesh: retry_recombination (sequential)"),
+            (mesher, "mesh_surfaces", "mesh: mesh_surfaces (1D, parts on 2 cores)"),
+            (mesher, "mesh_parts", "mesh: mesh_parts (this process's parts)"),
             (mesher, "surface_score", "mesh: surface_score calls"),
             (getattr(refine, "fuse", None), "general_fuse", "refine: fuse.general_fuse"),
             (exports, "write_gmsh", "files: mesh.msh (exports.write_gmsh)"),
@@ -174,15 +174,14 @@ def one_run(input_path, outdir):
                    timers.cpu["refine (total)"] - sum(timers.cpu[k] for k in inner))
         occ_calls = time_refine_calls(refined)
         with timers.block("mesh (total)"):
-            mesh, info = mesher.mesh_structure(refined, options, keep_model=True)
-        nested = ("SICN", "generate", "surface_score") if (
-            "mesh: both_recombinations (fork, 2 cores)" in timers.wall) else ("SICN",)
+            mesh, info = mesher.mesh_structure(refined, options)
+        nested = ("SICN", "generate", "surface_score", "mesh_parts")
         inner = [k for k in timers.wall if k.startswith("mesh: ")
                  and not any(n in k for n in nested)]
         timers.add("mesh: rest of mesh_structure (Python between the calls)",
                    timers.wall["mesh (total)"] - sum(timers.wall[k] for k in inner),
                    timers.cpu["mesh (total)"] - sum(timers.cpu[k] for k in inner))
-        model = mesher._LAST_MODEL["model"]
+        model = mesher._import(refined)  # the Gmsh model again, for the per-call timings
         gmsh_calls = time_model_calls(gmsh, model)
         exports.write_gmsh(mesh, os.path.join(outdir, "mesh.msh"))
         with timers.block("quality: element_quality"):

@@ -81,24 +81,32 @@ def load_input(path, options=None, warnings=None):
     return d
 
 
-def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",)):
+def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out=("msh",),
+                    gmsh=None):
     """Refine, mesh and measure a dictionary; returns (mesh, report dict, refined).
+
+    ``gmsh``: a started ``core.gmsh_process.GmshProcess`` (default: one started here). Gmsh
+    meshes in that fresh process, where the same input gives the same mesh on every run.
 
     The timings: "mesh" includes writing mesh.msh, "quality" the element measures, summary and
     checks."""
     from ..core import exports
-    from ..core import mesher
     from ..core import quality
+    from ..core.gmsh_process import GmshProcess
     from . import refine
 
     progress = progress or Progress()
     timings = {}
-    t = time.perf_counter()
-    refined = refine.refine(dictionary, options, progress.stage("refine"))
-    timings["refine"] = time.perf_counter() - t
-    t = time.perf_counter()
+    gmsh = gmsh or GmshProcess.start()
+    try:
+        t = time.perf_counter()
+        refined = refine.refine(dictionary, options, progress.stage("refine"))
+        timings["refine"] = time.perf_counter() - t
+        t = time.perf_counter()
+        mesh, info = gmsh.mesh(refined, options, progress.stage("mesh"))
+    finally:
+        gmsh.close()
     write_msh = outdir is not None and "msh" in formats_out
-    mesh, info = mesher.mesh_structure(refined, options, progress.stage("mesh"))
     timings["mesh"] = time.perf_counter() - t
     say = progress.stage("quality")
     t = time.perf_counter()
@@ -119,8 +127,10 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
                   "refinement": refined.report, "elements": elements}, refined
 
 
-def run(input_path, outdir, options, progress=None, dictionary=None):
-    """The whole headless job; returns the report dict written to OUTDIR/report.json."""
+def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
+    """The whole headless job; returns the report dict written to OUTDIR/report.json.
+    ``gmsh``: as for ``mesh_dictionary`` (``main`` starts it first, so its imports overlap
+    this process's)."""
     from ..core import report as report_mod
     from ..core import validation
 
@@ -138,7 +148,7 @@ def run(input_path, outdir, options, progress=None, dictionary=None):
         len(dictionary.response_points),
         ", {} warnings".format(len(warnings)) if warnings else ""))
     mesh, result, refined = mesh_dictionary(dictionary, options, progress, outdir,
-                                            options.formats)
+                                            options.formats, gmsh)
     timings = dict(result["timings"], load=t_load)
     say = progress.stage("report")
     t = time.perf_counter()
@@ -201,6 +211,11 @@ def _add_options(parser):
                    "%(default)s)")
     g.add_argument("--no-virtual-stiffeners", action="store_true",
                    help="do not split webs beside openings")
+    g.add_argument("--align-junctions", action="store_true",
+                   help="split rectangles so opposite sides share T-junctions (measured worse)")
+    g.add_argument("--web-size", default=defaults.web_size, choices=["auto", "strip", "coarse"],
+                   help="webs split here meshed at the strip width or the maximum size along "
+                   "their length (default %(default)s)")
     g.add_argument("--algorithm", default=defaults.algorithm,
                    choices=["frontal-quad", "frontal", "delaunay", "meshadapt", "quasi-quad",
                             "automatic"], help="Gmsh 2D algorithm (default %(default)s)")
@@ -209,6 +224,14 @@ def _add_options(parser):
                    help="triangle pairing into quads (default %(default)s)")
     g.add_argument("--no-transfinite", action="store_true",
                    help="no mapped meshing of rectangular faces")
+    g.add_argument("--no-recombination-fallback", action="store_true",
+                   help="do not remesh faces with bad elements with the other recombination")
+    g.add_argument("--refinement-sequence", default="",
+                   help="comma-separated size factors to mesh again at, keeping the most regular "
+                   "mesh of fewest nodes (e.g. 0.9,0.8; default none)")
+    g.add_argument("--processes", type=int, default=defaults.processes,
+                   help="Gmsh processes meshing parts of the model at once (default "
+                   "%(default)s)")
     g.add_argument("--smoothing", type=int, default=defaults.smoothing,
                    help="smoothing passes (default %(default)s)")
     g.add_argument("--optimize", default=defaults.optimize,
@@ -216,6 +239,9 @@ def _add_options(parser):
                    help="Gmsh optimisation pass after meshing (default %(default)s)")
     g.add_argument("--degenerate-angle", type=float, default=defaults.degenerate_angle,
                    help="a triangle with a smaller angle (degrees) is degenerate (default "
+                   "%(default)s)")
+    g.add_argument("--degenerate-ratio", type=float, default=defaults.degenerate_ratio,
+                   help="a triangle with a smaller shortest/longest edge is degenerate (default "
                    "%(default)s)")
     g.add_argument("--format", default=",".join(defaults.formats),
                    help="comma-separated exports beside the report: msh,bdf,inp,unv (default "
@@ -232,13 +258,25 @@ def options_from_args(args):
     bad = [f for f in formats_out if f not in ("msh", "bdf", "inp", "unv")]
     if bad:
         raise DictionaryError("--format: unknown {}".format(", ".join(bad)))
+    try:
+        factors = tuple(float(f) for f in args.refinement_sequence.split(",") if f.strip())
+    except ValueError:
+        raise DictionaryError("--refinement-sequence: {!r} is not a list of numbers".format(
+            args.refinement_sequence)) from None
+    if any(not 0.2 <= f <= 5.0 for f in factors):
+        raise DictionaryError("--refinement-sequence: size factors lie between 0.2 and 5")
+    if args.processes < 1:
+        raise DictionaryError("--processes: at least 1")
     return MeshOptions(
         tolerance=args.tolerance, min_size=args.min_size, max_size=args.max_size,
         size_factor=args.size_factor, web_strips=args.web_strips, web_ratio=args.web_ratio,
         virtual_stiffeners=not args.no_virtual_stiffeners, algorithm=args.algorithm,
         recombination=args.recombination, transfinite=not args.no_transfinite,
         smoothing=args.smoothing, optimize=args.optimize,
-        degenerate_angle=args.degenerate_angle, formats=formats_out, render=not args.no_render)
+        degenerate_angle=args.degenerate_angle, degenerate_ratio=args.degenerate_ratio,
+        formats=formats_out, render=not args.no_render, align_junctions=args.align_junctions,
+        web_size=args.web_size, recombination_fallback=not args.no_recombination_fallback,
+        refinement_sequence=factors, processes=args.processes)
 
 
 def build_parser():
@@ -275,6 +313,17 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     progress = Progress(args.progress_format)
+    from ..core.gmsh_process import GmshProcess
+
+    gmsh = GmshProcess.start()  # first: it imports Gmsh while this process loads FreeCAD
+    try:
+        return _job(args, progress, gmsh)
+    finally:
+        gmsh.close()  # a run that ended before meshing leaves it waiting
+
+
+def _job(args, progress, gmsh):
+    """main's work, with its exit code."""
     from ..core.dictionary import DictionaryError
     from ..core.mesher import MeshingError
     from ..freecad_path import ensure_freecad
@@ -285,9 +334,9 @@ def main(argv=None):
         if args.command == "demo":
             from . import demo
 
-            report = demo.run_demo(args.outdir, options, args.elements, progress)
+            report = demo.run_demo(args.outdir, options, args.elements, progress, gmsh)
         else:
-            report = run(args.input, args.outdir, options, progress)
+            report = run(args.input, args.outdir, options, progress, gmsh=gmsh)
     except DictionaryError as exc:
         progress.emit("error", 1.0, "bad input: {}".format(exc))
         return EXIT_BAD_INPUT

@@ -245,13 +245,14 @@ def _aspect(sides, seg, length):
 
 
 def _fractions(side, seg, length):
-    """Node positions along a side (0..1), each curve divided uniformly."""
+    """Positions (0..1) of a side's inner nodes, each curve divided uniformly; none for a side
+    of one segment (a grid with such sides has nothing to shear)."""
     total = sum(length[c] for c in side)
     out, start = [], 0.0
     for c in side:
         out.extend(start + length[c] * np.arange(seg[c]) / seg[c])
         start += length[c]
-    return np.array(out[1:] if len(out) > 1 else [0.0]) / total
+    return np.array(out[1:]) / total
 
 
 def _skew(sides, seg, length):
@@ -547,7 +548,7 @@ def _elements(dim, tag, kind):
     return np.zeros(0, dtype=np.int64), np.zeros((0, width), dtype=np.int64)
 
 
-def mesh_structure(refined, options, progress=None, keep_model=False):
+def mesh_structure(refined, options, progress=None):
     """Mesh the refined structure; returns (ShellMesh, info dict with the choices and timings).
 
     With ``options.refinement_sequence`` (size factors, e.g. (0.9, 0.8)) the structure is meshed
@@ -568,7 +569,6 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
         span = (0.2 + 0.65 * k / len(factors), 0.2 + 0.65 * (k + 1) / len(factors))
         t_import = time.perf_counter()
         model = _import(refined)  # afresh for each factor: Gmsh cannot unset a mapped face
-        _LAST_MODEL["model"] = model
         held = embed_response_points(model, refined)
         candidates = {}
         if options.transfinite:
@@ -594,10 +594,8 @@ def mesh_structure(refined, options, progress=None, keep_model=False):
     info.pop("sequence", None)
     info["time_generate"] = time.perf_counter() - t_mesh
     say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
-    _LAST_MODEL["mesh"] = mesh
     info["time_total"] = time.perf_counter() - t0
-    if not keep_model:
-        gmsh.clear()
+    gmsh.clear()
     return mesh, info
 
 
@@ -834,20 +832,3 @@ def _oriented(points, conn, normals):
     out = conn.copy()
     out[flip, 1:] = conn[flip, 1:][:, ::-1]
     return out
-
-
-
-def write_msh(path):
-    """Gmsh 4.1 file of the mesh just made (mesh_structure(..., keep_model=True)), with one
-    physical group per plate (P_<id>) and per rod (R_<id>), written by Gmsh from the final
-    arrays (they may mix two recombination passes, which Gmsh's own model no longer holds)."""
-    from .exports import write_gmsh
-
-    mesh = _LAST_MODEL.get("mesh")
-    if mesh is None:
-        raise MeshingError("no mesh to write: mesh with keep_model=True first")
-    gmsh.clear()
-    write_gmsh(mesh, path)
-
-
-_LAST_MODEL = {}

@@ -252,8 +252,14 @@ def estimate_elements(d):
     return area / e**2
 
 
+MESHED_PER_ESTIMATE = 1.4  # shells the mesher makes of the sample per estimated element: webs
+# split here are meshed at the strip width, openings get 8 segments around (measured with the
+# default options: 16,617 / 42,640 / 189,529 shells for estimates of 12,000 / 32,000 / 130,000)
+
+
 def parameters_for_elements(target_elements, **fixed):
-    """SampleParameters whose estimated element count is close to target_elements: the numbers
+    """SampleParameters whose mesh has about target_elements shells (the estimate times
+    MESHED_PER_ESTIMATE): the numbers
     of bays and of girder bays are chosen (unless given in `fixed`), everything else is kept
     (the defaults or `fixed`). Among the choices within 5 % of the target, the one whose length
     over breadth is closest to 2 wins; if none is that close, the closest."""
@@ -266,7 +272,7 @@ def parameters_for_elements(target_elements, **fixed):
     for girder_bays in girder_range:
         for bays in bays_range:
             p = dataclasses.replace(base, bays=bays, girder_bays=girder_bays)
-            estimate = estimate_for(p)
+            estimate = estimate_for(p) * MESHED_PER_ESTIMATE
             error = abs(math.log(estimate / target_elements))
             aspect = abs(math.log(p.length / p.breadth / 2.0))
             key = (0, aspect, error) if error <= 0.05 else (1, error, aspect)

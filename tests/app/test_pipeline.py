@@ -97,8 +97,39 @@ def test_help_lists_the_options(tmp_path):
     done = run_cli(["mesh", "--help"], tmp_path)
     assert done.returncode == 0
     for option in ("--tolerance", "--min-size", "--algorithm", "--recombination",
-                   "--no-transfinite", "--format"):
+                   "--no-transfinite", "--format", "--processes", "--refinement-sequence",
+                   "--no-recombination-fallback", "--web-size", "--degenerate-ratio",
+                   "--align-junctions"):
         assert option in done.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--refinement-sequence", "0.9,x"], "--refinement-sequence"),
+    (["--refinement-sequence", "0.01"], "between 0.2 and 5"),
+    (["--processes", "0"], "--processes")])
+def test_bad_options_exit_2_and_say_which(tmp_path, args, message):
+    src = tmp_path / "panel.json"
+    formats.dump(stiffened_panel(), src)
+    done = run_cli(["mesh", str(src), "-o", str(tmp_path / "out")] + args, tmp_path)
+    assert done.returncode == 2, done.stderr[-1000:]
+    assert message in done.stderr
+
+
+def test_options_reach_the_mesher_and_the_report(tmp_path):
+    src = tmp_path / "panel.json"
+    formats.dump(stiffened_panel(), src)
+    out = tmp_path / "out"
+    done = run_cli(["mesh", str(src), "-o", str(out), "--processes", "1",
+                    "--refinement-sequence", "0.8", "--no-render"], tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads((out / "report.json").read_text())
+    assert report["options"]["processes"] == 1
+    assert report["options"]["refinement_sequence"] == [0.8]
+    assert report["mesher"]["parts"]["processes"] == 1
+    assert report["mesher"]["process"] == "separate process"
+    assert [e["size_factor"] for e in report["mesher"]["refinement_sequence"]] == [1.0, 0.8]
+    kept = [e for e in report["mesher"]["refinement_sequence"] if e["kept"]]
+    assert len(kept) == 1 and kept[0]["elements"] == report["elements"]
 
 
 @pytest.mark.parametrize("key", ["G1", "G2", "W1"])
