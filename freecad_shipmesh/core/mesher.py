@@ -14,9 +14,6 @@ What makes the mesh class-compliant and fast:
 
 import collections
 import os
-import pickle
-import signal
-import sys
 import tempfile
 import time
 
@@ -24,6 +21,7 @@ import numpy as np
 
 import gmsh
 
+from . import forked
 from .mesh import ShellMesh
 
 ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "frontal-quad": 8,
@@ -377,24 +375,33 @@ def _snapshot(s):
             quads, tris)
 
 
-def _show_only(surfaces, all_surfaces):
-    """Gmsh meshes only visible entities (Mesh.MeshOnlyVisible is set): show these surfaces."""
-    gmsh.model.setVisibility([(2, s) for s in all_surfaces], 0)
-    gmsh.model.setVisibility([(2, s) for s in surfaces], 1)
+class _Shown:
+    """The surfaces Gmsh may mesh now (Mesh.MeshOnlyVisible is set): all hidden at first, then
+    only what changes is touched, so a part costs in proportion to its own size."""
+
+    def __init__(self, all_surfaces):
+        gmsh.model.setVisibility([(2, s) for s in all_surfaces], 0)
+        self.current = []
+
+    def show(self, surfaces):
+        if self.current:
+            gmsh.model.setVisibility([(2, s) for s in self.current], 0)
+        gmsh.model.setVisibility([(2, s) for s in surfaces], 1)
+        self.current = list(surfaces)
 
 
-def _generate_part(surfaces, all_surfaces, recombination, optimize, model):
+def _generate_part(surfaces, shown, recombination, optimize, model):
     """Mesh these surfaces with this recombination; a Gmsh failure is narrowed down to the
     first surface that fails alone, so the error names its plate."""
     gmsh.option.setNumber("Mesh.RecombinationAlgorithm", recombination)
-    _show_only(surfaces, all_surfaces)
+    shown.show(surfaces)
     try:
         gmsh.model.mesh.generate(2)
         _optimize(optimize)
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error
         gmsh.model.mesh.clear([(2, s) for s in surfaces])
         for s in surfaces:
-            _show_only([s], all_surfaces)
+            shown.show([s])
             try:
                 gmsh.model.mesh.generate(2)
             except Exception as single:  # the same bare Exception, for this surface alone
@@ -407,40 +414,38 @@ def _generate_part(surfaces, all_surfaces, recombination, optimize, model):
                                                         for s in surfaces})[:8]), exc)) from None
 
 
-def mesh_parts(model, parts, mapped, known, first, other, optimize):
-    """Mesh each part of the surfaces in turn and return their snapshots; the 1D mesh is made
-    already and stays, each part's 2D mesh is cleared once copied, so Gmsh never holds more
-    than one part (its topological optimisation after recombination walks every element of
-    the model once per surface: quadratic in the model when the whole is meshed at once).
-    With `other` (a recombination), each unstructured surface with non-conforming elements or
-    triangles is meshed again with it, and whichever result measured better is kept.
+def mesh_part(part, model, shown, mapped, known, first, other, optimize):
+    """Snapshots of one part's surfaces, meshed with the 1D mesh as it is; the part's 2D mesh
+    is cleared once copied, so Gmsh never holds more than one part (its topological
+    optimisation after recombination walks every element of the model once per surface:
+    quadratic in the model when the whole is meshed at once). With `other` (a recombination),
+    each unstructured surface with non-conforming elements or triangles is meshed again with
+    it, and whichever result measured better is kept.
     Returns ({surface: snapshot}, surfaces tried with the other, surfaces that kept it)."""
-    all_surfaces = [int(s) for s in model.surfaces]
-    snapshots, tried, kept = {}, 0, 0
-    for part in parts:
-        _generate_part(part, all_surfaces, first, optimize, model)
-        done = {s: _snapshot(s) for s in part}
-        if other is not None:
-            scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
-            retry = [s for s, score in scores.items() if score > 0]
-            if retry:
-                gmsh.model.mesh.clear([(2, s) for s in retry])
-                _generate_part(retry, all_surfaces, other, optimize, model)
-                tried += len(retry)
-                for s in retry:
-                    again = _snapshot(s)
-                    if surface_score(again, known) < scores[s]:
-                        done[s] = again
-                        kept += 1
-        gmsh.model.mesh.clear([(2, s) for s in part])
-        snapshots.update(done)
-    return snapshots, tried, kept
+    _generate_part(part, shown, first, optimize, model)
+    done = {s: _snapshot(s) for s in part}
+    tried = kept = 0
+    if other is not None:
+        scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
+        retry = [s for s, score in scores.items() if score > 0]
+        if retry:
+            gmsh.model.mesh.clear([(2, s) for s in retry])
+            _generate_part(retry, shown, other, optimize, model)
+            tried = len(retry)
+            for s in retry:
+                again = _snapshot(s)
+                if surface_score(again, known) < scores[s]:
+                    done[s] = again
+                    kept += 1
+    gmsh.model.mesh.clear([(2, s) for s in part])
+    return done, tried, kept
 
 
 def partition(model, mapped, seg, workers, part_elements=None):
-    """Parts of the surfaces of about equal meshing work (estimated elements; a mapped grid's
-    count is known and costs little), at least one per worker, none much above part_elements,
-    dealt to the workers in turn. Returns one list of parts per worker."""
+    """Parts of the surfaces of about part_elements estimated elements each (a mapped grid's
+    count is known and costs little), at least one per worker, and each worker's share of them
+    (largest first, each to the least loaded worker). Returns (parts, shares): a share is a
+    list of part indices; the shares do not depend on timing, so neither does the mesh."""
     part_elements = part_elements or PART_ELEMENTS
     surfaces = [int(s) for s in model.surfaces]
     coarse = max(model.refined.max_size, 1e-9)
@@ -451,19 +456,31 @@ def partition(model, mapped, seg, workers, part_elements=None):
             work.append(0.1 * sum(seg[c] for c in sides[0]) * sum(seg[c] for c in sides[1]))
         else:
             work.append(max(model.area[s] / coarse ** 2, 1.0))
+    if not surfaces:
+        return [], [[] for _ in range(workers)]
     cumulative = np.cumsum(work)
-    count = max(workers, int(np.ceil(cumulative[-1] / part_elements))) if surfaces else 0
+    count = max(workers, int(np.ceil(cumulative[-1] / part_elements)))
     cut = np.searchsorted(cumulative, cumulative[-1] * np.arange(1, count) / count)
-    parts = [p.tolist() for p in np.split(np.array(surfaces, dtype=np.int64), cut) if len(p)]
-    return [parts[k::workers] for k in range(workers)]
+    bounds = [0] + [int(c) + 1 for c in cut] + [len(surfaces)]
+    parts, cost = [], []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if b > a:
+            parts.append(surfaces[a:b])
+            cost.append(float(sum(work[a:b])))
+    shares, load = [[] for _ in range(workers)], [0.0] * workers
+    for k in sorted(range(len(parts)), key=lambda k: (-cost[k], k)):
+        w = min(range(workers), key=lambda w: (load[w], w))
+        shares[w].append(k)
+        load[w] += cost[k]
+    return parts, shares
 
 
 def mesh_surfaces(model, mapped, seg, options, recombination):
     """The 2D mesh of every surface, as snapshots: the 1D mesh first (every curve's count is
-    prescribed), then the parts of the surfaces, on `options.processes` cores at once where
-    the platform forks (never in FreeCAD's GUI process): the copies share the 1D mesh made
-    before the fork, so the parts conform. A copy that dies has its parts meshed here.
-    Returns ({surface: snapshot}, info)."""
+    prescribed), then the parts of the surfaces, on `options.processes` cores at once (forked
+    copies where the platform allows: they share the 1D mesh made before the fork, so the
+    parts conform; a copy that dies has its parts meshed here). Returns ({surface: snapshot},
+    info)."""
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 1)
     gmsh.model.mesh.generate(1)
     tags, xyz, _ = gmsh.model.mesh.getNodes()
@@ -473,63 +490,21 @@ def mesh_surfaces(model, mapped, seg, options, recombination):
     other = None
     if options.recombination_fallback and recombination in (0, 1):
         other = 1 - recombination
-    can_fork = hasattr(os, "fork") and "FreeCADGui" not in sys.modules
-    workers = max(1, int(options.processes)) if can_fork else 1
-    shares = partition(model, mapped, seg, workers)
-    children = []
-    for share in shares[1:]:
-        read_fd, write_fd = os.pipe()
-        pid = os.fork()
-        if pid == 0:  # the copy: mesh its parts, send, leave without any clean-up
-            status = 1
-            try:
-                os.close(read_fd)
-                try:
-                    result = ("ok", mesh_parts(model, share, mapped, known, recombination,
-                                               other, options.optimize))
-                except MeshingError as exc:
-                    result = ("error", str(exc))
-                with os.fdopen(write_fd, "wb") as out:
-                    pickle.dump(result, out, protocol=pickle.HIGHEST_PROTOCOL)
-                status = 0
-            finally:
-                os._exit(status)
-        os.close(write_fd)
-        children.append((pid, read_fd, share))
-    try:
-        snapshots, tried, kept = mesh_parts(model, shares[0], mapped, known, recombination,
-                                            other, options.optimize)
-    except BaseException:
-        for pid, read_fd, _ in children:
-            os.kill(pid, signal.SIGKILL)
-            os.close(read_fd)
-            os.waitpid(pid, 0)
-        raise
-    results = []
-    for pid, read_fd, share in children:
-        try:
-            with os.fdopen(read_fd, "rb") as inp:
-                results.append((pickle.load(inp), share))
-        except (EOFError, pickle.UnpicklingError):
-            results.append((None, share))
-        finally:
-            os.waitpid(pid, 0)
-    failed = 0
-    for result, share in results:
-        if result is None:  # the copy died (a Gmsh crash): mesh its parts here
-            failed += 1
-            result = ("ok", mesh_parts(model, share, mapped, known, recombination, other,
-                                       options.optimize))
-        if result[0] == "error":
-            raise MeshingError(result[1])
-        more, more_tried, more_kept = result[1]
-        snapshots.update(more)
-        tried += more_tried
-        kept += more_kept
+    workers = forked.default_workers(max(1, int(options.processes)))
+    parts, shares = partition(model, mapped, seg, workers)
+    shown = _Shown([int(s) for s in model.surfaces])
+    results, failed = forked.run_tasks(
+        lambda k: mesh_part(parts[k], model, shown, mapped, known, recombination, other,
+                            options.optimize), [], workers, shares=shares)
+    snapshots, tried, kept = {}, 0, 0
+    for k in range(len(parts)):
+        snapshots.update(results[k][0])
+        tried += results[k][1]
+        kept += results[k][2]
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
-    return snapshots, {"processes": workers, "parts": sum(len(s) for s in shares),
-                       "tried": tried, "kept": kept, "failed_processes": failed}
+    return snapshots, {"processes": workers, "parts": len(parts), "tried": tried,
+                       "kept": kept, "failed_processes": failed}
 
 
 def _optimize(optimize):

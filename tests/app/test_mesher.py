@@ -78,14 +78,14 @@ def test_parts_and_processes_give_meshes_of_the_same_quality(small_sample, monke
 def test_a_dead_process_has_its_parts_meshed_here(small_sample, monkeypatch):
     dictionary, refined = small_sample
     parent = os.getpid()
-    real = mesher.mesh_parts
+    real = mesher.mesh_part
 
     def dying(*args):
         if os.getpid() != parent:
             os._exit(7)  # what a Gmsh segfault in the copy looks like to the parent
         return real(*args)
 
-    monkeypatch.setattr(mesher, "mesh_parts", dying)
+    monkeypatch.setattr(mesher, "mesh_part", dying)
     result, info = mesh(refined, processes=2)
     assert info["parts"]["failed_processes"] == 1
     assert_conforming(result, dictionary, refined)
