@@ -30,6 +30,7 @@ ALIGN_GAP_FRACTION = 0.3  # T-junctions closer than this many min sizes count as
 ALIGN_ANGLE_TOLERANCE = 25.0  # degrees off 90 a face's corner may be to be aligned
 MAX_ALIGN_ROUNDS = 4
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
+SURE_INSIDE = 1.0 - 1e-9  # of the tolerance: a distance this far inside it is no rounding
 
 
 def _vec(p):
@@ -402,17 +403,17 @@ def refine(dictionary, options=None, progress=None):
         else:
             edge_rod.append(None)
             edge_role.append(owner[1])
-    shared_vertices = {_key(v) for f in result_faces for v in f.Vertexes}
-    shared_vertices |= {_key(v) for e in result_edges for v in e.Vertexes}
+    face_boxes = _boxes(result_faces)
     imprinted = []
     for k, pid in enumerate(point_ids):
         piece_vertices = [v for piece in pieces[n_f + n_l + n_r + k] for v in piece.Vertexes]
-        if not piece_vertices or not any(_key(v) in shared_vertices for v in piece_vertices):
+        if not _any_shared(piece_vertices, result_faces, face_boxes, result_edges):
             raise DictionaryError("response point {} at {} lies on no plate or rod".format(
                 pid, [round(float(c), 3) for c in dictionary.response_points[pid]]))
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
-    found = repairs(dictionary, rod_ids, result, result_faces, tol)
+    found = repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes)
+    face_areas = [f.Area for f in result_faces]
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -430,7 +431,7 @@ def refine(dictionary, options=None, progress=None):
         "repairs": found,
         "imprinted_points": imprinted,
         "area_input": float(sum(f.Area for f in faces)),
-        "area_refined": float(sum(f.Area for f in result_faces)),
+        "area_refined": float(sum(face_areas)),
         "min_size": min_size,
         "max_size": max_size,
         "time_fuse": t_fuse,
@@ -442,7 +443,7 @@ def refine(dictionary, options=None, progress=None):
         brep=result.exportBrepToString(),
         face_plate=[owners[0] for owners in face_plates],
         face_centroids=[tuple(f.CenterOfMass) for f in result_faces],
-        face_areas=[f.Area for f in result_faces],
+        face_areas=face_areas,
         edge_rod=edge_rod,
         edge_role=edge_role,
         edge_centroids=[tuple(e.CenterOfMass) for e in result_edges],
@@ -538,32 +539,55 @@ def _compound_without(result, face_keys):
     return Part.Compound(faces + loose)
 
 
-def repairs(dictionary, rod_ids, result, result_faces, tol):
+def _boxes(faces):
+    """(F, 6) array of the faces' bounding boxes: min x, y, z, max x, y, z."""
+    return np.array([(b.XMin, b.YMin, b.ZMin, b.XMax, b.YMax, b.ZMax)
+                     for b in (f.BoundBox for f in faces)], dtype=float).reshape(-1, 6)
+
+
+def _any_shared(piece_vertices, faces, face_boxes, edges):
+    """True when one of the vertices is a vertex of a result face or edge (not only a loose
+    vertex of the compound). Faces are searched where their box holds the vertex, all edges
+    only if no face has it."""
+    keys = {_key(v) for v in piece_vertices}
+    for v in piece_vertices:
+        xyz = tuple(v.Point)
+        near = np.flatnonzero(np.all((face_boxes[:, :3] <= xyz) & (xyz <= face_boxes[:, 3:]),
+                                     axis=1))
+        if any(_key(w) in keys for k in near for w in faces[k].Vertexes):
+            return True
+    return bool(keys) and any(_key(w) in keys for e in edges for w in e.Vertexes)
+
+
+def repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes=None):
     """Rod ends and plate corners that the fuzzy fuse moved (joined), and rod ends left short of
-    a plate by more than the tolerance but less than ten times it (not joined: reported)."""
+    a plate by more than the tolerance but less than ten times it (not joined: reported).
+    face_boxes: _boxes(result_faces), if known."""
     repairs = []
-    coords = np.array([tuple(v.Point) for v in result.Vertexes]) if result.Vertexes else None
-    if coords is None:
+    vertices = result.Vertexes
+    if not vertices:
         return repairs
+    coords = np.array([tuple(v.Point) for v in vertices])
     reach = 10.0 * max(tol, 1e-3)
-    boxes = np.array([(b.XMin, b.YMin, b.ZMin, b.XMax, b.YMax, b.ZMax)
-                      for b in (f.BoundBox for f in result_faces)]).reshape(-1, 6)
+    boxes = _boxes(result_faces) if face_boxes is None else face_boxes
     ids = list(dictionary.points)
     xyz_all = np.array([dictionary.points[p] for p in ids]).reshape(-1, 3)
-    for vertex, xyz in zip(result.Vertexes, coords):
+    for vertex, xyz in zip(vertices, coords):
         if vertex.Tolerance <= JOIN_TOLERANCE_FLOOR:
             continue
         near = np.flatnonzero(np.linalg.norm(xyz_all - xyz, axis=1) <= vertex.Tolerance * 1.01)
         repairs.append({"kind": "joined", "points": [ids[k] for k in near],
                         "gap": round(float(vertex.Tolerance), 6),
                         "at": [round(float(c), 3) for c in xyz]})
+    corners = {}  # face index -> its vertex coordinates, read when first needed
     for rid in rod_ids:
         for end in dictionary.rods[rid].ends:
             xyz = dictionary.points[end]
             probe = Part.Vertex(_vec(xyz))
             near = np.flatnonzero(np.all((boxes[:, :3] - reach <= xyz)
                                          & (xyz <= boxes[:, 3:] + reach), axis=1))
-            gaps = [result_faces[k].distToShape(probe)[0] for k in near]
+            gaps = [result_faces[k].distToShape(probe)[0] for k in near
+                    if not _has_vertex_within(corners, result_faces, k, xyz, tol)]
             gaps = [g for g in gaps if tol < g <= reach]
             if gaps:
                 repairs.append({"kind": "not joined", "rod": rid, "point": end,
@@ -571,3 +595,10 @@ def repairs(dictionary, rod_ids, result, result_faces, tol):
                                 "at": [round(float(c), 3) for c in xyz]})
     return repairs
 
+
+def _has_vertex_within(corners, faces, k, xyz, tol):
+    """True when a vertex of faces[k] lies within the tolerance of xyz (safely inside it): the
+    face is then no farther than that, so it is no gap and needs no distToShape."""
+    if k not in corners:
+        corners[k] = np.array([tuple(v.Point) for v in faces[k].Vertexes]).reshape(-1, 3)
+    return bool(np.any(np.sum((corners[k] - xyz) ** 2, axis=1) <= (tol * SURE_INSIDE) ** 2))

@@ -200,3 +200,19 @@ def test_plates_that_touch_nothing_keep_their_provenance():
     r = refine.refine(d, MeshOptions(web_strips=1))
     assert sorted(r.face_plate) == ["high", "low"]
     assert sum(r.face_areas) == pytest.approx(2 * 1000 * 500)
+
+
+def test_a_gap_to_one_plate_is_reported_where_the_rod_end_is_a_vertex_of_another():
+    """repairs() measures no distance to faces that have a vertex at the rod end; the gap to
+    the plate beyond is still found."""
+    pts = {"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0),
+           "w1": (2000.5, 0, 0), "w2": (2000.5, 1000, 0), "w3": (2000.5, 1000, -400),
+           "w4": (2000.5, 0, -400), "s1": (0, 500, 0), "s2": (2000, 500, 0)}
+    plates = [dm.Plate("deck", ["a", "b", "c", "d"], thickness=10.0),
+              dm.Plate("web", ["w1", "w2", "w3", "w4"], kind="web", thickness=10.0)]
+    d = make(pts, plates, [dm.Rod("L1", ("s1", "s2"))], tolerance=0.1)
+    r = refine.refine(d, MeshOptions(web_strips=1))
+    assert r.face_plate.count("deck") == 2
+    gaps = [rep for rep in r.report["repairs"] if rep["kind"] == "not joined"]
+    assert [(g["rod"], g["point"]) for g in gaps] == [("L1", "s2")]
+    assert gaps[0]["gap"] == pytest.approx(0.5, abs=1e-6)
