@@ -3,13 +3,14 @@ the bundled sample at growing sizes, each size in its own process (its own peak 
 test: it asserts nothing; the machines here are shared, so compare figures within one run.
 
     /usr/bin/python3 benchmarks/bench_refine.py [--sizes 8000,32000,130000] [--direct]
-        [--cache DIR] [--repeat N] [--env NAME=VALUE ...] [--one JSON]
+        [--cache DIR] [--repeat N] [--env NAME=VALUE ...] [--quiet-wait S]
 
 The sample is built once per size and kept in --cache (default /tmp/shipmesh-bench) as JSON:
 by default the dictionary that `shipmesh demo` meshes (taken through a FreeCAD document and
 back, openings as outlines), with --direct the sample as built. The steps are timed by
 wrapping the functions from outside and by refine's own progress messages, so the script
-runs on older and newer refine.py alike. The digest covers the refined output (BREP text,
+runs on older and newer refine.py alike (--env SHIPMESH_REFINE_PROCESSES=1: all in one
+process). The digest covers the refined output (BREP text,
 provenance tables, report without timings): equal digests, equal refinement.
 """
 
@@ -210,6 +211,9 @@ def main(argv=None):
     parser.add_argument("--repeat", type=int, default=1, help="runs per size (min is shown)")
     parser.add_argument("--env", action="append", default=[], metavar="NAME=VALUE",
                         help="environment of the runs (repeatable)")
+    parser.add_argument("--quiet-wait", type=float, default=0.0, metavar="S",
+                        help="before each run wait up to S s until no other thread has been "
+                        "runnable for 1 s")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.one:
@@ -223,6 +227,11 @@ def main(argv=None):
         path = sample_file(size, pathlib.Path(args.cache), args.direct)
         best = None
         for _ in range(max(1, args.repeat)):
+            if args.quiet_wait:
+                from compare_e2e import wait_for_quiet
+
+                if not wait_for_quiet(args.quiet_wait):
+                    print("(the machine was not quiet within {} s)".format(args.quiet_wait))
             out = subprocess.run([sys.executable, __file__, "--one", str(path)], env=env,
                                  capture_output=True, text=True)
             if out.returncode != 0:

@@ -241,15 +241,48 @@ def grouped_fuse(shapes, tolerance, group_size, say, workers=None):
 
 
 def default_workers():
-    """Processes for the group fuses: 2 where this process may fork and has 2 CPUs (never in
-    FreeCAD's GUI, whose process must not be copied)."""
+    """Processes for the refinement's parallel parts: 2 where this process may fork and has 2
+    CPUs (never in FreeCAD's GUI, whose process must not be copied); SHIPMESH_REFINE_PROCESSES
+    sets a smaller number (1: all in this process)."""
     if not hasattr(os, "fork") or "FreeCADGui" in sys.modules:
         return 1
+    try:
+        wanted = int(os.environ.get("SHIPMESH_REFINE_PROCESSES", WORKERS))
+    except ValueError:
+        wanted = WORKERS
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:
         cpus = os.cpu_count() or 1
-    return max(1, min(WORKERS, cpus))
+    return max(1, min(wanted, WORKERS, cpus))
+
+
+def in_a_copy(function):
+    """Run function() in a forked copy of this process; return a callable that waits for its
+    result (sent pickled) and gives it, or None where the copy failed, raised or took longer
+    than COPY_TIMEOUT_FLOOR seconds after the call."""
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the copy: compute, send, leave without any clean-up
+        status = 1
+        try:
+            os.close(read_fd)
+            result = function()
+            with os.fdopen(write_fd, "wb") as sink:
+                pickle.dump(result, sink, protocol=pickle.HIGHEST_PROTOCOL)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_fd)
+
+    def wait():
+        chunks = _read_all(pid, read_fd, COPY_TIMEOUT_FLOOR)
+        try:
+            return pickle.loads(chunks) if chunks else None
+        except (pickle.UnpicklingError, EOFError, ValueError):
+            return None
+
+    return wait
 
 
 def fuse_groups(shapes, groups, lo, hi, tolerance, workers=None, say=None):
@@ -367,20 +400,27 @@ def _start_copy(shapes, groups, lo, hi, tolerance, queue_read):
 def _collect(pid, read_fd, limit):
     """The copy's {group: pieces}, or {} when it died, sent nothing readable or took longer
     than `limit` seconds (then it is killed)."""
+    data = _read_all(pid, read_fd, limit)
+    try:
+        return pickle.loads(data) if data else {}
+    except (pickle.UnpicklingError, EOFError, ValueError):
+        return {}
+
+
+def _read_all(pid, read_fd, limit):
+    """All bytes the copy `pid` writes to read_fd until it closes it (b"" after `limit`
+    seconds: the copy is killed); the copy is reaped either way."""
     chunks, deadline = [], time.perf_counter() + limit
     try:
         while True:
             ready, _, _ = select.select([read_fd], [], [], max(0.0, deadline - time.perf_counter()))
             if not ready:
                 os.kill(pid, signal.SIGKILL)
-                return {}
+                return b""
             data = os.read(read_fd, 1 << 20)
             if not data:
-                break
+                return b"".join(chunks)
             chunks.append(data)
-        return pickle.loads(b"".join(chunks)) if chunks else {}
-    except (pickle.UnpicklingError, EOFError, ValueError):
-        return {}
     finally:
         os.close(read_fd)
         os.waitpid(pid, 0)

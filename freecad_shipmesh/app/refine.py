@@ -29,6 +29,7 @@ MERGE_FRACTION = 0.5  # virtual stiffeners closer than this many strip widths ar
 ALIGN_GAP_FRACTION = 0.3  # T-junctions closer than this many min sizes count as aligned
 ALIGN_ANGLE_TOLERANCE = 25.0  # degrees off 90 a face's corner may be to be aligned
 MAX_ALIGN_ROUNDS = 4
+FACES_APART_FROM = 200  # plates: from this many the plate faces are built by a forked copy
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 SURE_INSIDE = 1.0 - 1e-9  # of the tolerance: a distance this far inside it is no rounding
 
@@ -244,6 +245,7 @@ class FuseInputs:
         self.tolerance = tolerance
         self.plate_ids = []
         self.faces = []
+        self.face_areas = None  # the plate faces' areas where known (measured before BREP)
         self.webs = {}  # web plate id -> WebSplit
         self.lines = []  # (web plate id or None, role, edge)
         self.replaced = set()
@@ -252,6 +254,11 @@ class FuseInputs:
         self.rods = []
         self.point_ids = []
         self.vertices = []
+
+    def input_area(self):
+        """Sum of the plate faces' areas."""
+        areas = self.face_areas if self.face_areas is not None else [f.Area for f in self.faces]
+        return float(sum(areas))
 
     def shapes(self):
         return (self.faces + [e for _, _, e in self.lines] + self.rods + self.vertices
@@ -269,19 +276,29 @@ class FuseInputs:
         raise KeyError(kind)
 
 
-def fuse_inputs(dictionary, options=None, say=None):
+def fuse_inputs(dictionary, options=None, say=None, workers=None):
     """FuseInputs of a dictionary: plate faces (less the strips a split web replaces), the
-    webs' strip lines and virtual stiffeners, rods, response points and opening faces."""
+    webs' strip lines and virtual stiffeners, rods, response points and opening faces.
+    From FACES_APART_FROM plates on, a forked copy of this process builds the plate faces
+    while this one splits the webs and builds the opening faces (workers: processes, None:
+    fuse.default_workers()); the faces then come through BREP text however they were built,
+    so the inputs do not depend on that."""
     options = options or MeshOptions()
     tol = dictionary.tolerance if options.tolerance is None else options.tolerance
     say = say or (lambda fraction, message: None)
     out = FuseInputs(tol)
     out.plate_ids = list(dictionary.plates)
-    out.faces = [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in out.plate_ids]
-    say(0.15, "{} plate faces built".format(len(out.faces)))
+    apart = len(out.plate_ids) >= FACES_APART_FROM
+    workers = fuse.default_workers() if workers is None else workers
+    copy = None
+    if apart and workers > 1:
+        copy = fuse.in_a_copy(lambda: _faces_as_brep(dictionary, out.plate_ids))
+    elif not apart:
+        out.faces = [shapes.plate_face(dictionary, dictionary.plates[pid])
+                     for pid in out.plate_ids]
     if options.web_strips > 1:
         strips = [p for p in dictionary.plates.values() if p.kind == "web" and _is_strip(p)]
-        for pid, face in zip(out.plate_ids, out.faces):
+        for pid in out.plate_ids:
             plate = dictionary.plates[pid]
             if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
                 continue
@@ -292,25 +309,53 @@ def fuse_inputs(dictionary, options=None, say=None):
                 split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
                 out.replaced.update(split.replaced)
             out.webs[pid] = split
-            for role, edge in split.lines(face):
-                if role == "virtual" and not options.virtual_stiffeners:
-                    continue
-                out.lines.append((pid, role, edge))
-    if out.replaced:
-        keep = [k for k, pid in enumerate(out.plate_ids) if pid not in out.replaced]
-        out.plate_ids = [out.plate_ids[k] for k in keep]
-        out.faces = [out.faces[k] for k in keep]
-    for pid in out.plate_ids:
+    keep = [k for k, pid in enumerate(out.plate_ids) if pid not in out.replaced]
+    for k in keep:
+        pid = out.plate_ids[k]
         plate = dictionary.plates[pid]
         frame = dictionary.plate_frame(plate)
-        for k, opening in enumerate(plate.openings):
+        for j, opening in enumerate(plate.openings):
             wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
-            out.holes.append(("{} opening {}".format(pid, k + 1), Part.Face(wire)))
+            out.holes.append(("{} opening {}".format(pid, j + 1), Part.Face(wire)))
+    if apart:
+        sent = copy() if copy is not None else None
+        if sent is None:
+            sent = _faces_as_brep(dictionary, out.plate_ids)
+        out.faces, out.face_areas = _faces_from_brep(*sent)
+    say(0.15, "{} plate faces built".format(len(out.faces)))
+    for pid, face in zip(out.plate_ids, out.faces):
+        split = out.webs.get(pid)
+        if split is None:
+            continue
+        for role, edge in split.lines(face):
+            if role == "virtual" and not options.virtual_stiffeners:
+                continue
+            out.lines.append((pid, role, edge))
+    if out.replaced:
+        out.plate_ids = [out.plate_ids[k] for k in keep]
+        out.faces = [out.faces[k] for k in keep]
+        if out.face_areas is not None:
+            out.face_areas = [out.face_areas[k] for k in keep]
     out.rod_ids = list(dictionary.rods)
     out.rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in out.rod_ids]
     out.point_ids = list(dictionary.response_points)
     out.vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in out.point_ids]
     return out
+
+
+def _faces_as_brep(dictionary, plate_ids):
+    """(BREP text of a compound of the plates' faces, their areas)."""
+    faces = [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in plate_ids]
+    return Part.Compound(faces).exportBrepToString(), [f.Area for f in faces]
+
+
+def _faces_from_brep(text, areas):
+    compound = Part.Shape()
+    compound.importBrepFromString(text, False)
+    faces = compound.childShapes()
+    if len(faces) != len(areas):
+        raise DictionaryError("{} plate faces came back as {}".format(len(areas), len(faces)))
+    return faces, list(areas)
 
 
 def fuse_all(inputs, options, min_size, say=None):
@@ -430,7 +475,7 @@ def refine(dictionary, options=None, progress=None):
         "overlaps": _report_overlaps(face_plates, result_faces),
         "repairs": found,
         "imprinted_points": imprinted,
-        "area_input": float(sum(f.Area for f in faces)),
+        "area_input": inputs.input_area(),
         "area_refined": float(sum(face_areas)),
         "min_size": min_size,
         "max_size": max_size,

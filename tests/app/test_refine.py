@@ -216,3 +216,19 @@ def test_a_gap_to_one_plate_is_reported_where_the_rod_end_is_a_vertex_of_another
     gaps = [rep for rep in r.report["repairs"] if rep["kind"] == "not joined"]
     assert [(g["rod"], g["point"]) for g in gaps] == [("L1", "s2")]
     assert gaps[0]["gap"] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_plate_faces_built_apart_are_the_same_in_one_or_two_processes(monkeypatch):
+    from freecad_shipmesh.core.sample import sample_for_elements
+
+    d = sample_for_elements(3000)
+    here = refine.fuse_inputs(d)
+    monkeypatch.setattr(refine, "FACES_APART_FROM", 1)
+    one = refine.fuse_inputs(d, workers=1)
+    two = refine.fuse_inputs(d, workers=2)
+    assert Part.Compound(one.shapes()).exportBrepToString() == \
+        Part.Compound(two.shapes()).exportBrepToString()
+    assert one.face_areas == two.face_areas == [f.Area for f in here.faces]
+    assert one.input_area() == here.input_area()
+    assert [len(f.Edges) for f in two.faces] == [len(f.Edges) for f in here.faces]
+    assert [role for _, role, _ in two.lines] == [role for _, role, _ in here.lines]
