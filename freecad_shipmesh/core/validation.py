@@ -6,6 +6,9 @@ crosses its plate's outline); warnings are facts the user should know (a warped 
 
 import functools
 import math
+import os
+import pickle
+import sys
 
 import numpy as np
 
@@ -26,6 +29,7 @@ MAX_SAMPLES_PER_ARC = 4096
 ARC_SAGITTA = 1e-5  # largest gap between an arc and its sampled chords, relative to plate size
 RELATIVE_EPS = 1e-9
 SECTION_NUMBERS = ("area", "iy", "iz", "j")
+APART_FROM = 1000  # openings: from this many, two processes check the plates
 
 
 def check(dictionary):
@@ -42,8 +46,10 @@ def validate(dictionary):
     _check_points(dictionary.points, "point", errors)
     _check_points(dictionary.response_points, "response point", errors)
     bad_points = {pid for pid, xyz in dictionary.points.items() if not _finite(xyz)}
-    for plate in dictionary.plates.values():
-        _check_plate(dictionary, plate, bad_points, errors, warnings)
+    plate_errors, plate_warnings = _check_plates(dictionary, list(dictionary.plates.values()),
+                                                 bad_points)
+    errors += plate_errors
+    warnings += plate_warnings
     for rod in dictionary.rods.values():
         _check_rod(dictionary, rod, bad_points, errors)
     hints = dictionary.hints
@@ -63,6 +69,55 @@ def validate(dictionary):
     if not (math.isfinite(dictionary.tolerance) and dictionary.tolerance >= 0):
         errors.append("tolerance {} is not a non-negative length".format(dictionary.tolerance))
     return errors, warnings
+
+
+def _check_plates(dictionary, plates, bad_points):
+    """(errors, warnings) of the plates, in their order. From APART_FROM openings on, a forked
+    copy of this process checks the second part of the plates (by their openings, the costly
+    part) while this one checks the first, where the platform forks (not in FreeCAD's GUI)."""
+    weights = np.cumsum([1 + len(p.openings) for p in plates])
+    can_fork = hasattr(os, "fork") and "FreeCADGui" not in sys.modules and _cpus() > 1
+    if not can_fork or not len(plates) or weights[-1] - len(plates) < APART_FROM:
+        return _check_some(dictionary, plates, bad_points)
+    half = int(np.searchsorted(weights, 0.5 * weights[-1])) + 1
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the copy: check, send, leave without any clean-up
+        status = 1
+        try:
+            os.close(read_fd)
+            found = _check_some(dictionary, plates[half:], bad_points)
+            with os.fdopen(write_fd, "wb") as sink:
+                pickle.dump(found, sink, protocol=pickle.HIGHEST_PROTOCOL)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write_fd)
+    try:
+        errors, warnings = _check_some(dictionary, plates[:half], bad_points)
+    finally:
+        with os.fdopen(read_fd, "rb") as source:
+            data = source.read()
+        os.waitpid(pid, 0)
+    try:
+        more_errors, more_warnings = pickle.loads(data)
+    except (pickle.UnpicklingError, EOFError, ValueError):  # the copy failed: check here
+        more_errors, more_warnings = _check_some(dictionary, plates[half:], bad_points)
+    return errors + more_errors, warnings + more_warnings
+
+
+def _check_some(dictionary, plates, bad_points):
+    errors, warnings = [], []
+    for plate in plates:
+        _check_plate(dictionary, plate, bad_points, errors, warnings)
+    return errors, warnings
+
+
+def _cpus():
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def _is_number(value):
@@ -191,13 +246,23 @@ def _all_collinear(corners):
     return s[1] <= 1e-12 * max(s[0], 1.0)
 
 
-def _sample(segment, count):
-    """Points along a line or arc segment (global coordinates), its end point excluded."""
-    p = np.asarray(segment.points, dtype=float)
+@functools.lru_cache(maxsize=64)
+def _fractions(count):
+    """count fractions from 0 to 1, 1 excluded (cached and read-only: many segments share a
+    count)."""
     t = np.linspace(0.0, 1.0, count, endpoint=False)
+    t.setflags(write=False)
+    return t
+
+
+def _sample(segment, count, geometry=None):
+    """Points along a line or arc segment (global coordinates), its end point excluded;
+    geometry: the arc's arc_geometry() where known."""
+    p = np.asarray(segment.points, dtype=float)
+    t = _fractions(count)
     if segment.kind == "line":
         return p[0] + t[:, None] * (p[1] - p[0])
-    centre, radius, sweep = arc_geometry(p[0], p[1], p[2])
+    centre, radius, sweep = geometry or arc_geometry(p[0], p[1], p[2])
     u = (p[0] - centre) / radius
     e1, e2 = p[1] - p[0], p[2] - p[1]
     normal = np.array([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
@@ -215,14 +280,15 @@ def _samples(segment, sagitta):
     if segment.kind != "arc":
         return _sample(segment, OPENING_SAMPLES_PER_SEGMENT), 0.0
     p = np.asarray(segment.points, dtype=float)
-    _, radius, sweep = arc_geometry(p[0], p[1], p[2])
+    geometry = arc_geometry(p[0], p[1], p[2])
+    _, radius, sweep = geometry
     count = OPENING_SAMPLES_PER_SEGMENT
     if sagitta > 0 and radius > sagitta:
         step = 2.0 * math.acos(1.0 - sagitta / radius)
         count = max(count, int(math.ceil(sweep / step)))
     count = min(count, MAX_SAMPLES_PER_ARC)
     reached = radius * (1.0 - math.cos(0.5 * sweep / count))
-    return _sample(segment, count), reached
+    return _sample(segment, count, geometry), reached
 
 
 def _inside(poly_uv, pts_uv):
@@ -293,13 +359,12 @@ def _parametric_shape(a, b, r, phi, count):
     return shape, reached
 
 
-def _check_opening(dictionary, plate, k, opening, corners, frame, warp, errors):
+def _check_opening(dictionary, plate, k, opening, frame, warp, size, normal, errors):
     """Check one opening's own data and sample its outline; return (uv samples in the plate
-    frame (M, 2), the largest gap between them and the exact outline), or None."""
+    frame (M, 2), the largest gap between them and the exact outline), or None. size: the
+    plate's extent in its frame; normal: ex x ey."""
     name = "plate {} opening {}".format(plate.id, k + 1)
     origin, ex, ey = frame
-    poly = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
-    size = float(np.max(np.ptp(poly, axis=0)))
     if isinstance(opening, ParametricOpening):
         values = {f: getattr(opening, f) for f in ("x", "y", "phi", "a", "b", "r")}
         bad = [f for f, v in values.items() if not (_is_number(v) and math.isfinite(v))]
@@ -337,7 +402,7 @@ def _check_opening(dictionary, plate, k, opening, corners, frame, warp, errors):
                     name, gap, j + 1))
                 return None
         if warp <= WARP_TOLERANCE:
-            off = float(np.max(np.abs((pts - origin) @ np.cross(ex, ey))))
+            off = float(np.max(np.abs((pts - origin) @ normal)))
             if off > dictionary.tolerance:
                 errors.append("{}: outline is {:.3g} mm off its plate's plane".format(name, off))
                 return None
@@ -351,7 +416,8 @@ def _check_openings(dictionary, plate, corners, frame, warp, errors):
     origin, ex, ey = frame
     poly = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
     size = float(np.max(np.ptp(poly, axis=0)))
-    sampled = [_check_opening(dictionary, plate, k, opening, corners, frame, warp, errors)
+    normal = np.cross(ex, ey)
+    sampled = [_check_opening(dictionary, plate, k, opening, frame, warp, size, normal, errors)
                for k, opening in enumerate(plate.openings)]
     good = [k for k, entry in enumerate(sampled) if entry is not None]
     outlines = [None] * len(sampled)

@@ -671,3 +671,22 @@ def test_validation_samples_lie_on_the_exact_outline(shape, phi):
     t = np.clip(np.sum(rel * seg, axis=2) / np.maximum(np.sum(seg * seg, axis=2), 1e-300), 0, 1)
     gaps = np.min(np.linalg.norm(rel - t[:, :, None] * seg, axis=2), axis=1)
     assert float(np.max(gaps)) < 1e-2
+
+
+def test_plates_checked_in_two_processes_give_the_same_messages(monkeypatch):
+    """validate() checks the plates of a big model in two processes: the same messages in the
+    same order as one process gives."""
+    from freecad_shipmesh.core.sample import sample_for_elements
+
+    d = sample_for_elements(3000)
+    webs = [p for p in d.plates.values() if p.openings]
+    for k, web in enumerate(webs[:6]):
+        bad = [ParametricOpening(-5000.0, 0.0, 0.0, 100.0, 0.0, 0.0),
+               ParametricOpening(web.openings[0].x, web.openings[0].y, 0.0, 10.0, 10.0, 0.0)]
+        d.plates["bad{}".format(k)] = Plate("bad{}".format(k), list(web.corners), kind="web",
+                                            thickness=8.0, openings=list(web.openings) + bad)
+    monkeypatch.setattr(validation, "APART_FROM", 10 ** 9)
+    alone = validation.validate(d)
+    monkeypatch.setattr(validation, "APART_FROM", 1)
+    assert validation.validate(d) == alone
+    assert len(alone[0]) == 12
