@@ -30,6 +30,7 @@ ALIGN_GAP_FRACTION = 0.3  # T-junctions closer than this many min sizes count as
 ALIGN_ANGLE_TOLERANCE = 25.0  # degrees off 90 a face's corner may be to be aligned
 MAX_ALIGN_ROUNDS = 4
 FACES_APART_FROM = 200  # plates: from this many the plate faces are built by a forked copy
+MEASURES_APART_FROM = 2000  # result faces: from this many a forked copy measures them
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 SURE_INSIDE = 1.0 - 1e-9  # of the tolerance: a distance this far inside it is no rounding
 
@@ -448,6 +449,7 @@ def refine(dictionary, options=None, progress=None):
         else:
             edge_rod.append(None)
             edge_role.append(owner[1])
+    measures = _face_measures(result_faces)
     face_boxes = _boxes(result_faces)
     imprinted = []
     for k, pid in enumerate(point_ids):
@@ -458,7 +460,10 @@ def refine(dictionary, options=None, progress=None):
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
     found = repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes)
-    face_areas = [f.Area for f in result_faces]
+    brep = result.exportBrepToString()
+    edge_centroids = [tuple(e.CenterOfMass) for e in result_edges]
+    edge_lengths = [e.Length for e in result_edges]
+    face_areas, face_centroids = measures()
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -485,14 +490,14 @@ def refine(dictionary, options=None, progress=None):
     say(1.0, "refined: {} faces, {} edges, {} overlaps, {} repairs".format(
         len(result_faces), len(result_edges), len(report["overlaps"]), len(found)))
     return RefinedStructure(
-        brep=result.exportBrepToString(),
+        brep=brep,
         face_plate=[owners[0] for owners in face_plates],
-        face_centroids=[tuple(f.CenterOfMass) for f in result_faces],
+        face_centroids=face_centroids,
         face_areas=face_areas,
         edge_rod=edge_rod,
         edge_role=edge_role,
-        edge_centroids=[tuple(e.CenterOfMass) for e in result_edges],
-        edge_lengths=[e.Length for e in result_edges],
+        edge_centroids=edge_centroids,
+        edge_lengths=edge_lengths,
         plate_kind={pid: p.kind for pid, p in dictionary.plates.items()},
         plate_thickness={pid: p.thickness for pid, p in dictionary.plates.items()},
         rod_kind={rid: r.kind for rid, r in dictionary.rods.items()},
@@ -582,6 +587,25 @@ def _compound_without(result, face_keys):
     loose = [s for s in loose if s.ShapeType == "Vertex" or _key(s) not in hole_edges
              or _key(s) in kept_edges]
     return Part.Compound(faces + loose)
+
+
+def _face_measures(faces, workers=None):
+    """A callable giving (areas, centroids) of the faces: from MEASURES_APART_FROM faces on
+    measured by a forked copy of this process while this one goes on (OCC integrates each
+    face: ~0.2 ms a face), else here when called."""
+
+    def here():
+        return [f.Area for f in faces], [tuple(f.CenterOfMass) for f in faces]
+
+    workers = fuse.default_workers() if workers is None else workers
+    if len(faces) < MEASURES_APART_FROM or workers < 2:
+        return here
+    copy = fuse.in_a_copy(here)
+
+    def wait():
+        return copy() or here()
+
+    return wait
 
 
 def _boxes(faces):

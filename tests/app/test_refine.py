@@ -232,3 +232,13 @@ def test_plate_faces_built_apart_are_the_same_in_one_or_two_processes(monkeypatc
     assert one.input_area() == here.input_area()
     assert [len(f.Edges) for f in two.faces] == [len(f.Edges) for f in here.faces]
     assert [role for _, role, _ in two.lines] == [role for _, role, _ in here.lines]
+
+
+def test_face_measures_of_a_forked_copy_equal_those_made_here(monkeypatch):
+    faces = [refine.shapes.plate_face(make({"a": (0, 0, 0), "b": (w, 0, 0), "c": (w, 500, 0),
+                                            "d": (0, 500, 0)}, []), dm.Plate(
+        "P", ["a", "b", "c", "d"])) for w in (100.0, 300.0, 700.0)]
+    monkeypatch.setattr(refine, "MEASURES_APART_FROM", 1)
+    apart = refine._face_measures(faces, workers=2)()
+    assert apart == refine._face_measures(faces, workers=1)()
+    assert apart[0] == [f.Area for f in faces]
