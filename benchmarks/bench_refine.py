@@ -80,6 +80,10 @@ def _peak_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _peak_children_mb():
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+
+
 def _cpu():
     own = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -158,7 +162,8 @@ def one(path):
         "spent": clock.spent, "spent_cpu": clock.cpu, "import": t_import,
         "total": time.perf_counter() - t0,
         "cpu": cpu, "cpu_children": cpu_children, "peak_load": peak_load,
-        "peak_check": peak_check, "peak": _peak_mb(), "digest": digest(refined),
+        "peak_check": peak_check, "peak": _peak_mb(),
+        "peak_children": _peak_children_mb(), "digest": digest(refined),
         "tables": digest(refined, brep=False),
         "groups": clock.calls.get("fuse_groups", 0)}))
 
@@ -267,6 +272,8 @@ def main(argv=None):
                                                                  r["peak_check"])
                                           for _, r in runs]))
     print(_row("peak RSS MB at the end", ["{:.0f}".format(r["peak"]) for _, r in runs]))
+    print(_row("peak RSS MB of a copy", ["{:.0f}".format(r.get("peak_children", 0))
+                                         for _, r in runs]))
     print(_row("digest", [r["digest"] for _, r in runs]))
     print(_row("digest without BREP", [r["tables"] for _, r in runs]))
 

@@ -39,11 +39,6 @@ the reference files, the sample and a grid with defects.
 """
 
 import os
-import pickle
-import select
-import signal
-import struct
-import sys
 import time
 
 import numpy as np
@@ -53,6 +48,8 @@ from ..freecad_path import ensure_freecad
 ensure_freecad()
 
 import Part  # noqa: E402
+
+from ..core import forked  # noqa: E402
 
 # Inputs below which the global fuse is used. On the sample (benchmarks/bench_fuse.py, CPU
 # seconds) it is the faster at 2,214 inputs (202 plates: 2.5 s against 3.4 s grouped) and the
@@ -68,8 +65,6 @@ TINY = 1e-7  # mm: OCC's confusion distance, the tolerance the glue runs on
 GLUE_FRACTION = 0.0  # of the tolerance: the glue's fuzzy value (0: FreeCAD copies nothing)
 GLUE_REACH = 1e-3  # of the tolerance: copies of one vertex or edge are this close
 WORKERS = 2  # processes that fuse the groups (this one and forked copies)
-COPY_TIMEOUT_FACTOR = 4.0  # a copy may take this many times as long as this process's share
-COPY_TIMEOUT_FLOOR = 60.0  # seconds
 TYPE_ORDER = {"Vertex": 0, "Edge": 1, "Wire": 2, "Face": 3, "Shell": 4, "Solid": 5,
               "CompSolid": 6, "Compound": 7}
 
@@ -241,53 +236,18 @@ def grouped_fuse(shapes, tolerance, group_size, say, workers=None):
 
 
 def default_workers():
-    """Processes for the refinement's parallel parts: 2 where this process may fork and has 2
-    CPUs (never in FreeCAD's GUI, whose process must not be copied); SHIPMESH_REFINE_PROCESSES
-    sets a smaller number (1: all in this process)."""
-    if not hasattr(os, "fork") or "FreeCADGui" in sys.modules:
-        return 1
+    """Processes for the refinement's parallel parts: forked.default_workers(), at most
+    WORKERS; SHIPMESH_REFINE_PROCESSES sets a smaller number (1: all in this process)."""
     try:
         wanted = int(os.environ.get("SHIPMESH_REFINE_PROCESSES", WORKERS))
     except ValueError:
         wanted = WORKERS
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:
-        cpus = os.cpu_count() or 1
-    return max(1, min(wanted, WORKERS, cpus))
-
-
-def in_a_copy(function):
-    """Run function() in a forked copy of this process; return a callable that waits for its
-    result (sent pickled) and gives it, or None where the copy failed, raised or took longer
-    than COPY_TIMEOUT_FLOOR seconds after the call."""
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the copy: compute, send, leave without any clean-up
-        status = 1
-        try:
-            os.close(read_fd)
-            result = function()
-            with os.fdopen(write_fd, "wb") as sink:
-                pickle.dump(result, sink, protocol=pickle.HIGHEST_PROTOCOL)
-            status = 0
-        finally:
-            os._exit(status)
-    os.close(write_fd)
-
-    def wait():
-        chunks = _read_all(pid, read_fd, COPY_TIMEOUT_FLOOR)
-        try:
-            return pickle.loads(chunks) if chunks else None
-        except (pickle.UnpicklingError, EOFError, ValueError):
-            return None
-
-    return wait
+    return forked.default_workers(max(1, min(wanted, WORKERS)))
 
 
 def fuse_groups(shapes, groups, lo, hi, tolerance, workers=None, say=None):
     """Per group, in order: (unique pieces, own input -> their slots, how many are on the
-    border). The groups are fused on `workers` processes (forked copies of this one, which
+    border). The groups are fused on `workers` processes (core.forked: copies of this one
     claim groups from one queue, the costliest first, and send their pieces back as BREP
     text); this process fuses whatever a copy did not deliver. Every group's pieces go
     through BREP text, here too, so the result does not depend on which process fused what
@@ -297,49 +257,21 @@ def fuse_groups(shapes, groups, lo, hi, tolerance, workers=None, say=None):
     t0 = time.perf_counter()
     cost = [len(own) + len(context_of(own, lo, hi)) for own in groups]
     order = sorted(range(len(groups)), key=lambda k: -cost[k])
-    done = {}
+    count = [0]
 
-    def fuse_one(k):
-        done[k] = _from_brep(_group_pieces(shapes, groups[k], lo, hi, tolerance))
-        say(len(done) / (len(groups) + 1), "fused group {} of {}: {} own inputs, {} context "
-            "({:.1f} s)".format(k + 1, len(groups), len(groups[k]), cost[k] - len(groups[k]),
-                                time.perf_counter() - t0))
+    def done(k, by):
+        count[0] += 1
+        say(count[0] / (len(groups) + 1), "fused group {} of {}: {} own inputs, {} context "
+            "({:.1f} s{})".format(k + 1, len(groups), len(groups[k]), cost[k] - len(groups[k]),
+                                  time.perf_counter() - t0,
+                                  "" if by is None else ", by process {}".format(by)))
 
-    if workers < 2 or len(groups) < 2:
-        for k in order:
-            fuse_one(k)
-        return [done[k] for k in range(len(groups))]
-    queue_read, queue_write = os.pipe()
-    os.write(queue_write, b"".join(struct.pack("<I", k) for k in order))
-    os.close(queue_write)
-    copies = [_start_copy(shapes, groups, lo, hi, tolerance, queue_read)
-              for _ in range(workers - 1)]
-    try:
-        while True:
-            k = _claim(queue_read)
-            if k is None:
-                break
-            fuse_one(k)
-    except BaseException:
-        for pid, read_fd in copies:
-            _stop(pid, read_fd)
-        raise
-    finally:
-        os.close(queue_read)
-    limit = max(COPY_TIMEOUT_FLOOR, COPY_TIMEOUT_FACTOR * (time.perf_counter() - t0))
-    for pid, read_fd in copies:
-        for k, text in sorted(_collect(pid, read_fd, limit).items()):
-            done[k] = _from_brep(text)
-            say(len(done) / (len(groups) + 1), "fused group {} of {}: {} own inputs, {} "
-                "context (by process {})".format(k + 1, len(groups), len(groups[k]),
-                                                 cost[k] - len(groups[k]), pid))
-    missing = [k for k in order if k not in done]
-    if missing:
-        say(len(done) / (len(groups) + 1), "a fuse process delivered nothing: {} groups fused "
-            "here".format(len(missing)))
-    for k in missing:
-        fuse_one(k)
-    return [done[k] for k in range(len(groups))]
+    texts, failed = forked.run_tasks(
+        lambda k: _group_pieces(shapes, groups[k], lo, hi, tolerance), order, workers, done)
+    if failed:
+        say(count[0] / (len(groups) + 1), "a fuse process delivered nothing or not all: its "
+            "groups were fused here")
+    return [_from_brep(texts[k]) for k in range(len(groups))]
 
 
 def _group_pieces(shapes, own, lo, hi, tolerance):
@@ -365,71 +297,6 @@ def _from_brep(entry):
     if len(unique) != count:
         raise GroupMismatch("{} pieces of a group came back as {}".format(count, len(unique)))
     return unique, where, n_border
-
-
-def _claim(queue_read):
-    """The next group index from the queue, None when it is empty (4 bytes: one atomic read)."""
-    data = os.read(queue_read, 4)
-    return struct.unpack("<I", data)[0] if len(data) == 4 else None
-
-
-def _start_copy(shapes, groups, lo, hi, tolerance, queue_read):
-    """Fork a copy of this process that fuses groups from the queue until it is empty and
-    sends {group: pieces as BREP} pickled; (pid, read end of its pipe)."""
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the copy: fuse, send, leave without any clean-up
-        status = 1
-        try:
-            os.close(read_fd)
-            out = {}
-            while True:
-                k = _claim(queue_read)
-                if k is None:
-                    break
-                out[k] = _group_pieces(shapes, groups[k], lo, hi, tolerance)
-            with os.fdopen(write_fd, "wb") as sink:
-                pickle.dump(out, sink, protocol=pickle.HIGHEST_PROTOCOL)
-            status = 0
-        finally:
-            os._exit(status)
-    os.close(write_fd)
-    return pid, read_fd
-
-
-def _collect(pid, read_fd, limit):
-    """The copy's {group: pieces}, or {} when it died, sent nothing readable or took longer
-    than `limit` seconds (then it is killed)."""
-    data = _read_all(pid, read_fd, limit)
-    try:
-        return pickle.loads(data) if data else {}
-    except (pickle.UnpicklingError, EOFError, ValueError):
-        return {}
-
-
-def _read_all(pid, read_fd, limit):
-    """All bytes the copy `pid` writes to read_fd until it closes it (b"" after `limit`
-    seconds: the copy is killed); the copy is reaped either way."""
-    chunks, deadline = [], time.perf_counter() + limit
-    try:
-        while True:
-            ready, _, _ = select.select([read_fd], [], [], max(0.0, deadline - time.perf_counter()))
-            if not ready:
-                os.kill(pid, signal.SIGKILL)
-                return b""
-            data = os.read(read_fd, 1 << 20)
-            if not data:
-                return b"".join(chunks)
-            chunks.append(data)
-    finally:
-        os.close(read_fd)
-        os.waitpid(pid, 0)
-
-
-def _stop(pid, read_fd):
-    os.kill(pid, signal.SIGKILL)
-    os.close(read_fd)
-    os.waitpid(pid, 0)
 
 
 def _fuse_group(shapes, own, lo, hi, tolerance):

@@ -17,6 +17,7 @@ ensure_freecad()
 import FreeCAD  # noqa: E402
 import Part  # noqa: E402
 
+from ..core import forked  # noqa: E402
 from ..core.dictionary import DictionaryError  # noqa: E402
 from ..core.dictionary import frame_of  # noqa: E402
 from ..core.options import MeshOptions  # noqa: E402
@@ -290,39 +291,22 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
     out = FuseInputs(tol)
     out.plate_ids = list(dictionary.plates)
     apart = len(out.plate_ids) >= FACES_APART_FROM
-    workers = fuse.default_workers() if workers is None else workers
-    copy = None
-    if apart and workers > 1:
-        copy = fuse.in_a_copy(lambda: _faces_as_brep(dictionary, out.plate_ids))
-    elif not apart:
+    if not apart:
         out.faces = [shapes.plate_face(dictionary, dictionary.plates[pid])
                      for pid in out.plate_ids]
-    if options.web_strips > 1:
-        strips = [p for p in dictionary.plates.values() if p.kind == "web" and _is_strip(p)]
-        for pid in out.plate_ids:
-            plate = dictionary.plates[pid]
-            if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
-                continue
-            split = WebSplit(dictionary, plate, options.web_strips)
-            covered = [p for p in strips if p.id not in out.replaced
-                       and split.covers(dictionary, p, tol)]
-            if covered:
-                split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
-                out.replaced.update(split.replaced)
-            out.webs[pid] = split
-    keep = [k for k, pid in enumerate(out.plate_ids) if pid not in out.replaced]
-    for k in keep:
-        pid = out.plate_ids[k]
-        plate = dictionary.plates[pid]
-        frame = dictionary.plate_frame(plate)
-        for j, opening in enumerate(plate.openings):
-            wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
-            out.holes.append(("{} opening {}".format(pid, j + 1), Part.Face(wire)))
+
+    def build(task):
+        """Task 1: the plate faces as BREP text; task 0: web splits and opening faces."""
+        if task == 1:
+            return _faces_as_brep(dictionary, out.plate_ids) if apart else None
+        _split_webs(dictionary, options, out)
+        _opening_faces(dictionary, out)
+        return None
+
+    workers = fuse.default_workers() if workers is None else workers
+    done, _ = forked.run_tasks(build, [0, 1], workers if apart else 1, shares=[[0], [1]])
     if apart:
-        sent = copy() if copy is not None else None
-        if sent is None:
-            sent = _faces_as_brep(dictionary, out.plate_ids)
-        out.faces, out.face_areas = _faces_from_brep(*sent)
+        out.faces, out.face_areas = _faces_from_brep(*done[1])
     say(0.15, "{} plate faces built".format(len(out.faces)))
     for pid, face in zip(out.plate_ids, out.faces):
         split = out.webs.get(pid)
@@ -333,6 +317,7 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
                 continue
             out.lines.append((pid, role, edge))
     if out.replaced:
+        keep = [k for k, pid in enumerate(out.plate_ids) if pid not in out.replaced]
         out.plate_ids = [out.plate_ids[k] for k in keep]
         out.faces = [out.faces[k] for k in keep]
         if out.face_areas is not None:
@@ -342,6 +327,37 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
     out.point_ids = list(dictionary.response_points)
     out.vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in out.point_ids]
     return out
+
+
+def _split_webs(dictionary, options, out):
+    """out.webs: the WebSplit of each web (its lines come once the faces exist); out.replaced:
+    the strip plates a split web takes the place of."""
+    if options.web_strips <= 1:
+        return
+    strips = [p for p in dictionary.plates.values() if p.kind == "web" and _is_strip(p)]
+    for pid in out.plate_ids:
+        plate = dictionary.plates[pid]
+        if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
+            continue
+        split = WebSplit(dictionary, plate, options.web_strips)
+        covered = [p for p in strips if p.id not in out.replaced
+                   and split.covers(dictionary, p, out.tolerance)]
+        if covered:
+            split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
+            out.replaced.update(split.replaced)
+        out.webs[pid] = split
+
+
+def _opening_faces(dictionary, out):
+    """out.holes: a face filling each opening of the plates that are kept."""
+    for pid in out.plate_ids:
+        if pid in out.replaced:
+            continue
+        plate = dictionary.plates[pid]
+        frame = dictionary.plate_frame(plate)
+        for j, opening in enumerate(plate.openings):
+            wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
+            out.holes.append(("{} opening {}".format(pid, j + 1), Part.Face(wire)))
 
 
 def _faces_as_brep(dictionary, plate_ids):
@@ -449,7 +465,6 @@ def refine(dictionary, options=None, progress=None):
         else:
             edge_rod.append(None)
             edge_role.append(owner[1])
-    measures = _face_measures(result_faces)
     face_boxes = _boxes(result_faces)
     imprinted = []
     for k, pid in enumerate(point_ids):
@@ -459,11 +474,21 @@ def refine(dictionary, options=None, progress=None):
                 pid, [round(float(c), 3) for c in dictionary.response_points[pid]]))
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
-    found = repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes)
-    brep = result.exportBrepToString()
-    edge_centroids = [tuple(e.CenterOfMass) for e in result_edges]
-    edge_lengths = [e.Length for e in result_edges]
-    face_areas, face_centroids = measures()
+
+    def finish(task):
+        """Task 1: the faces' areas and centroids (OCC integrates each face, ~0.2 ms); task 0:
+        the rest. From MEASURES_APART_FROM faces on a forked copy does task 1 meanwhile."""
+        if task == 1:
+            return [f.Area for f in result_faces], [tuple(f.CenterOfMass) for f in result_faces]
+        return (repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes),
+                result.exportBrepToString(), [tuple(e.CenterOfMass) for e in result_edges],
+                [e.Length for e in result_edges])
+
+    apart = len(result_faces) >= MEASURES_APART_FROM
+    done, _ = forked.run_tasks(finish, [0, 1], fuse.default_workers() if apart else 1,
+                               shares=[[0], [1]])
+    found, brep, edge_centroids, edge_lengths = done[0]
+    face_areas, face_centroids = done[1]
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -587,25 +612,6 @@ def _compound_without(result, face_keys):
     loose = [s for s in loose if s.ShapeType == "Vertex" or _key(s) not in hole_edges
              or _key(s) in kept_edges]
     return Part.Compound(faces + loose)
-
-
-def _face_measures(faces, workers=None):
-    """A callable giving (areas, centroids) of the faces: from MEASURES_APART_FROM faces on
-    measured by a forked copy of this process while this one goes on (OCC integrates each
-    face: ~0.2 ms a face), else here when called."""
-
-    def here():
-        return [f.Area for f in faces], [tuple(f.CenterOfMass) for f in faces]
-
-    workers = fuse.default_workers() if workers is None else workers
-    if len(faces) < MEASURES_APART_FROM or workers < 2:
-        return here
-    copy = fuse.in_a_copy(here)
-
-    def wait():
-        return copy() or here()
-
-    return wait
 
 
 def _boxes(faces):

@@ -6,12 +6,10 @@ crosses its plate's outline); warnings are facts the user should know (a warped 
 
 import functools
 import math
-import os
-import pickle
-import sys
 
 import numpy as np
 
+from . import forked
 from .dictionary import DictionaryError
 from .dictionary import PLATE_KINDS
 from .dictionary import OutlineOpening
@@ -73,37 +71,16 @@ def validate(dictionary):
 
 def _check_plates(dictionary, plates, bad_points):
     """(errors, warnings) of the plates, in their order. From APART_FROM openings on, a forked
-    copy of this process checks the second part of the plates (by their openings, the costly
-    part) while this one checks the first, where the platform forks (not in FreeCAD's GUI)."""
+    copy of this process (core.forked) checks the second part of the plates (split by their
+    openings, the costly part) while this one checks the first."""
     weights = np.cumsum([1 + len(p.openings) for p in plates])
-    can_fork = hasattr(os, "fork") and "FreeCADGui" not in sys.modules and _cpus() > 1
-    if not can_fork or not len(plates) or weights[-1] - len(plates) < APART_FROM:
+    if not len(plates) or weights[-1] - len(plates) < APART_FROM:
         return _check_some(dictionary, plates, bad_points)
     half = int(np.searchsorted(weights, 0.5 * weights[-1])) + 1
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the copy: check, send, leave without any clean-up
-        status = 1
-        try:
-            os.close(read_fd)
-            found = _check_some(dictionary, plates[half:], bad_points)
-            with os.fdopen(write_fd, "wb") as sink:
-                pickle.dump(found, sink, protocol=pickle.HIGHEST_PROTOCOL)
-            status = 0
-        finally:
-            os._exit(status)
-    os.close(write_fd)
-    try:
-        errors, warnings = _check_some(dictionary, plates[:half], bad_points)
-    finally:
-        with os.fdopen(read_fd, "rb") as source:
-            data = source.read()
-        os.waitpid(pid, 0)
-    try:
-        more_errors, more_warnings = pickle.loads(data)
-    except (pickle.UnpicklingError, EOFError, ValueError):  # the copy failed: check here
-        more_errors, more_warnings = _check_some(dictionary, plates[half:], bad_points)
-    return errors + more_errors, warnings + more_warnings
+    parts = [plates[:half], plates[half:]]
+    done, _ = forked.run_tasks(lambda k: _check_some(dictionary, parts[k], bad_points), [0, 1],
+                               shares=[[0], [1]])
+    return done[0][0] + done[1][0], done[0][1] + done[1][1]
 
 
 def _check_some(dictionary, plates, bad_points):
@@ -111,13 +88,6 @@ def _check_some(dictionary, plates, bad_points):
     for plate in plates:
         _check_plate(dictionary, plate, bad_points, errors, warnings)
     return errors, warnings
-
-
-def _cpus():
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def _is_number(value):

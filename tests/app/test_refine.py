@@ -235,10 +235,16 @@ def test_plate_faces_built_apart_are_the_same_in_one_or_two_processes(monkeypatc
 
 
 def test_face_measures_of_a_forked_copy_equal_those_made_here(monkeypatch):
-    faces = [refine.shapes.plate_face(make({"a": (0, 0, 0), "b": (w, 0, 0), "c": (w, 500, 0),
-                                            "d": (0, 500, 0)}, []), dm.Plate(
-        "P", ["a", "b", "c", "d"])) for w in (100.0, 300.0, 700.0)]
+    from freecad_shipmesh.core.sample import sample_for_elements
+
+    d = sample_for_elements(3000)
+    here = refine.refine(d)
     monkeypatch.setattr(refine, "MEASURES_APART_FROM", 1)
-    apart = refine._face_measures(faces, workers=2)()
-    assert apart == refine._face_measures(faces, workers=1)()
-    assert apart[0] == [f.Area for f in faces]
+    monkeypatch.setattr(refine.fuse, "default_workers", lambda: 2)
+    apart = refine.refine(d)
+    assert apart.brep == here.brep
+    assert np.array_equal(apart.face_areas, here.face_areas)
+    assert np.array_equal(apart.face_centroids, here.face_centroids)
+    assert np.array_equal(apart.edge_centroids, here.edge_centroids)
+    assert apart.report["repairs"] == here.report["repairs"]
+    assert apart.report["area_refined"] == here.report["area_refined"]
