@@ -32,6 +32,8 @@ class MeshOptions:
     recombination_fallback: bool = True  # remesh bad unstructured faces with the other
     # recombination (Blossom <-> simple) and keep whichever measured better, face by face
     transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
+    align_nodes: bool = True  # move curve nodes so opposite sides of mapped faces agree
+    # (T-junctions otherwise shear the grid; faces still sheared > 20 degrees are meshed free)
     smoothing: int = 5  # Laplacian smoothing passes (Mesh.Smoothing)
     optimize: str = "none"  # post optimisation passes: none | laplace2d | relocate2d
     refinement_sequence: tuple = ()  # size factors of boundary-controlled refinements to try

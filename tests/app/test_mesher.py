@@ -128,24 +128,43 @@ def test_a_gmsh_failure_names_the_surface_and_its_plate(small_sample, monkeypatc
 
 
 def test_mapped_faces_agree_on_opposite_sides_and_keep_the_aspect(small_sample, monkeypatch):
+    """Every mapped face has equal counts on opposite sides and elements within the aspect
+    limit; moving the nodes never shears a face more than uniform spacing did, takes most
+    faces below MAX_SKEW, and leaves the boundaries of free faces alone."""
     _, refined = small_sample
     solved = {}
-    real = mesher.solve_segments
+    real_solve, real_align = mesher.solve_segments, mesher.align_nodes
 
-    def keep(model, mapped, target):
-        seg, active = real(model, mapped, target)
-        solved.update(model=model, seg=dict(seg), active=active, candidates=len(mapped))
+    def keep(model, mapped, target, max_skew=mesher.MAX_SKEW):
+        seg, active = real_solve(model, mapped, target, max_skew)
+        solved.update(model=model, seg=dict(seg), active=dict(active), candidates=len(mapped))
         return seg, active
 
+    def align(model, mapped, seg):
+        free_curves = {abs(c) for s in model.surfaces if int(s) not in mapped
+                       for c in model.surface_curves[int(s)]}
+        before = {c: np.asarray(gmsh.model.mesh.getNodes(1, c)[1]).copy() for c in free_curves}
+        residual = real_align(model, mapped, seg)
+        for c, xyz in before.items():
+            assert np.allclose(np.asarray(gmsh.model.mesh.getNodes(1, c)[1]), xyz), c
+        solved["residual"] = residual
+        return residual
+
     monkeypatch.setattr(mesher, "solve_segments", keep)
+    monkeypatch.setattr(mesher, "align_nodes", align)
     result, info = mesh(refined)
     seg, active, model = solved["seg"], solved["active"], solved["model"]
-    assert 0 < len(active) == info["mapped_faces"] <= solved["candidates"]
-    for _, sides in active.values():
+    residual = solved["residual"]
+    assert 0 < info["mapped_faces"] <= len(active) <= solved["candidates"]
+    assert info["mapped_faces"] == sum(1 for a in residual.values() if a <= mesher.ALIGN_MAX_SKEW)
+    uniform = {s: mesher._skew(sides, seg, model.length) for s, (_, sides) in active.items()}
+    for s, (_, sides) in active.items():
         counts = [sum(seg[c] for c in side) for side in sides]
         assert counts[0] == counts[2] and counts[1] == counts[3]
         assert mesher._aspect(sides, seg, model.length) <= mesher.MAX_ASPECT * 1.01
-        assert mesher._skew(sides, seg, model.length) <= mesher.MAX_SKEW
+        assert residual[s] <= uniform[s] + 0.5 + 1e-9
+    assert (sum(a > mesher.MAX_SKEW for a in residual.values())
+            < sum(a > mesher.MAX_SKEW for a in uniform.values()))
     assert len(result.quads) > 0
 
 
