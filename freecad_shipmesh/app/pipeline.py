@@ -224,6 +224,8 @@ def _add_options(parser):
                    help="triangle pairing into quads (default %(default)s)")
     g.add_argument("--no-transfinite", action="store_true",
                    help="no mapped meshing of rectangular faces")
+    g.add_argument("--no-align-nodes", action="store_true",
+                   help="keep curve nodes uniform (T-junctions then shear mapped faces)")
     g.add_argument("--no-recombination-fallback", action="store_true",
                    help="do not remesh faces with bad elements with the other recombination")
     g.add_argument("--refinement-sequence", default="",
@@ -276,7 +278,8 @@ def options_from_args(args):
         degenerate_angle=args.degenerate_angle, degenerate_ratio=args.degenerate_ratio,
         formats=formats_out, render=not args.no_render, align_junctions=args.align_junctions,
         web_size=args.web_size, recombination_fallback=not args.no_recombination_fallback,
-        refinement_sequence=factors, processes=args.processes)
+        refinement_sequence=factors, processes=args.processes,
+        align_nodes=not args.no_align_nodes)
 
 
 def build_parser():

@@ -99,7 +99,7 @@ def test_help_lists_the_options(tmp_path):
     for option in ("--tolerance", "--min-size", "--algorithm", "--recombination",
                    "--no-transfinite", "--format", "--processes", "--refinement-sequence",
                    "--no-recombination-fallback", "--web-size", "--degenerate-ratio",
-                   "--align-junctions"):
+                   "--align-junctions", "--no-align-nodes"):
         assert option in done.stdout
 
 
