@@ -458,11 +458,13 @@ def align_nodes(model, mapped, seg):
     sides of every mapped face place their nodes at the same fractions (a grid without shear):
     where a side is made of several curves (a T-junction: a stiffener or web ending on it), the
     junction is a node the opposite side cannot have, and uniform spacing on both sides shears
-    the grid by up to half an element. Each inner node goes, sweep after sweep, to the mean of
-    where its partners across the faces it bounds want it; vertices stay, so the junctions'
-    positions spread along chains of mapped faces as far as nothing else holds them. Nodes keep
-    their order and ALIGN_MIN_GAP of their spacing. Call after generate(1). Returns the
-    largest remaining shear (degrees) per mapped face."""
+    the grid by up to half an element. The inner nodes take the places that best align every
+    grid line (least squares, see _least_squares_alignment); vertices stay, so the junctions'
+    positions spread along chains of mapped faces as far as nothing else holds them. Curves of
+    free faces keep uniform nodes; where a face comes out more sheared than with uniform nodes,
+    or more than ALIGN_MAX_SKEW, its curves are held uniform too and the rest solved again.
+    Nodes keep their order and ALIGN_MIN_GAP of their spacing. Call after generate(1).
+    Returns the largest remaining shear (degrees) per mapped face."""
     curves = sorted({c for _, sides in mapped.values() for side in sides for c in side})
     if not curves:
         return {}
