@@ -5,10 +5,10 @@
         [-- extra shipmesh arguments]
 
 A CHECKOUT may carry environment settings for its runs: /path/to/checkout@NAME=VALUE[@...]
-(e.g. .@SHIPMESH_RENDER_PROCESS=1 to force the background renderer). --quiet-wait S waits for
+(e.g. .@SHIPMESH_GMSH_PROCESS=0 to mesh in the main process). --quiet-wait S waits for
 an idle machine before each run (a shared machine's other jobs otherwise dominate the spread).
 
-CPU is user + sys of the run and of every process it waited for (the report renderer too).
+CPU is user + sys of the run and of every process it waited for (the Gmsh processes too).
 Prints min and median per checkout; asserts nothing.
 """
 
@@ -62,7 +62,7 @@ def one(spec, input_path, outdir, extra):
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     try:
         with open(os.path.join(outdir, "report.json"), encoding="utf-8") as handle:
-            mode = json.load(handle).get("renderer", "-")
+            mode = json.load(handle).get("mesher", {}).get("process", "-")
     except (OSError, ValueError):
         mode = "-"
     return wall, cpu, mode
@@ -105,7 +105,7 @@ def main():
             modes[mode].append(wall)
         if len(modes) > 1 or "-" not in modes:
             for mode, values in modes.items():
-                print("{:40s}   renderer {}: {} runs, wall min {:.3f} median {:.3f}".format(
+                print("{:40s}   Gmsh {}: {} runs, wall min {:.3f} median {:.3f}".format(
                     "", mode, len(values), min(values), statistics.median(values)))
 
 
