@@ -58,6 +58,9 @@ def python_executable():
     return shutil.which("python3") or "python3"
 
 
+WORKER_NICENESS = 5  # the worker runs below the GUI's priority
+
+
 def worker_command():
     """Program and leading arguments of the worker: the test hook, else python bin/shipmesh."""
     hook = os.environ.get(WORKER_ENV, "").strip()
@@ -67,9 +70,7 @@ def worker_command():
 
 
 def option_arguments(options):
-    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults).
-
-    The CLI has no flag for degenerate_ratio: that limit stays the pipeline's default."""
+    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults)."""
     from ..core.options import MeshOptions
 
     default = MeshOptions()
@@ -77,12 +78,18 @@ def option_arguments(options):
     for field, flag in (("tolerance", "--tolerance"), ("min_size", "--min-size"),
                         ("max_size", "--max-size"), ("algorithm", "--algorithm"),
                         ("recombination", "--recombination"), ("smoothing", "--smoothing"),
-                        ("degenerate_angle", "--degenerate-angle")):
+                        ("degenerate_angle", "--degenerate-angle"),
+                        ("degenerate_ratio", "--degenerate-ratio"), ("web_size", "--web-size"),
+                        ("processes", "--processes")):
         value = getattr(options, field)
         if value is not None and value != getattr(default, field):
             args += [flag, str(value)]
-    if not options.transfinite:
-        args.append("--no-transfinite")
+    if tuple(options.refinement_sequence or ()):
+        args += ["--refinement-sequence", ",".join(str(f) for f in options.refinement_sequence)]
+    for field, flag in (("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
+                        ("recombination_fallback", "--no-recombination-fallback")):
+        if not getattr(options, field):
+            args.append(flag)
     return args
 
 
@@ -175,6 +182,9 @@ class WorkerRun:
         self.timer.setSingleShot(True)
         self.timer.timeout.connect(self._timeout)
         program, args = arguments[0], list(arguments[1:])
+        nice = shutil.which("nice") if os.name == "posix" else None
+        if nice:  # below the GUI: its Gmsh processes take both cores, the GUI stays responsive
+            program, args = nice, ["-n", str(WORKER_NICENESS), program] + args
         setsid = shutil.which("setsid") if os.name == "posix" else None
         if setsid:  # its own process group, so a kill reaches Gmsh's helper processes too
             program, args = setsid, [program] + args

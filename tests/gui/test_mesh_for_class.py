@@ -152,12 +152,12 @@ def meshed(workbench, tmp_path_factory):
 
 @needs_cli
 def test_result_counts_equal_the_headless_run(meshed):
-    """Exact against the worker's own report (the headless run the panel made); within half a
-    percent of the elements and 2 points of lambda against a second headless run on the same
-    input, since Gmsh's meshing of the unstructured faces is not repeatable between runs."""
+    """Exact against the worker's own report (the headless run the panel made) and against a
+    second headless run on the same input: Gmsh meshes in a fresh process of its own, where
+    the same input gives the same mesh (core/gmsh_process.py)."""
     obj, report, other = meshed["result"], app_result.report(meshed["result"]), meshed["report"]
-    assert abs(report["elements"] - other["elements"]) <= 0.005 * other["elements"]
-    assert report["lambda"] == pytest.approx(other["lambda"], abs=2.0)  # seen: 0.64 apart
+    for key in ("elements", "quads", "triangles", "nodes", "beams", "lambda", "xi", "tau"):
+        assert report[key] == other[key], key
     assert app_result.is_result(obj)
     assert meshed["doc"].getObject(obj.Name) is obj
     for prop, key in (("Elements", "elements"), ("Quads", "quads"), ("Triangles", "triangles"),

@@ -226,3 +226,20 @@ def test_a_selected_group_meshes_its_members(sample_doc, monkeypatch, tmp_path):
         assert obj.OutOfDate
     finally:
         close_panel(panel)
+
+
+def test_every_panel_option_reaches_the_worker_unchanged():
+    """The flags the panel passes parse back, through the CLI's own parser, to the very
+    options the panel holds."""
+    from freecad_shipmesh.app import pipeline
+    from freecad_shipmesh.core.options import MeshOptions
+
+    chosen = MeshOptions(tolerance=2.0, min_size=80.0, max_size=120.0, algorithm="frontal",
+                         recombination="simple", smoothing=2, degenerate_angle=15.0,
+                         degenerate_ratio=0.2, web_size="coarse", processes=1,
+                         refinement_sequence=(0.9, 0.8), transfinite=False, align_nodes=False,
+                         recombination_fallback=False)
+    for options in (MeshOptions(), chosen):
+        args = pipeline.build_parser().parse_args(
+            ["mesh", "in.json", "-o", "out"] + task_mesh.option_arguments(options))
+        assert pipeline.options_from_args(args) == options
