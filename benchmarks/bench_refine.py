@@ -5,13 +5,13 @@ test: it asserts nothing; the machines here are shared, so compare figures withi
     /usr/bin/python3 benchmarks/bench_refine.py [--sizes 8000,32000,130000] [--direct]
         [--cache DIR] [--repeat N] [--env NAME=VALUE ...] [--quiet-wait S]
 
-The sample is built once per size and kept in --cache (default /tmp/shipmesh-bench) as JSON:
-by default the dictionary that `shipmesh demo` meshes (taken through a FreeCAD document and
-back, openings as outlines), with --direct the sample as built. The steps are timed by
-wrapping the functions from outside and by refine's own progress messages, so the script
-runs on older and newer refine.py alike (--env SHIPMESH_REFINE_PROCESSES=1: all in one
-process). The digest covers the refined output (BREP text,
-provenance tables, report without timings): equal digests, equal refinement.
+The sample is built once per size (and version of core/sample.py) and kept in --cache (default
+/tmp/shipmesh-bench) as JSON: by default the dictionary that `shipmesh demo` meshes (taken
+through a FreeCAD document and back, openings as outlines), with --direct the sample as built.
+The steps are timed by wrapping the functions from outside and by refine's own progress
+messages, so the script runs on older and newer refine.py alike (--env
+SHIPMESH_REFINE_PROCESSES=1: all in one process). The digest covers the refined output (BREP
+text, provenance tables, report without timings): equal digests, equal refinement.
 """
 
 import argparse
@@ -171,7 +171,9 @@ def one(path):
 def sample_file(size, cache, direct):
     """The cached sample JSON of about `size` elements (built and written on first use)."""
     cache.mkdir(parents=True, exist_ok=True)
-    path = cache / "sample{}{}.json".format(size, "" if direct else "_fc")
+    version = hashlib.md5((ROOT / "freecad_shipmesh" / "core" / "sample.py").read_bytes())
+    path = cache / "sample{}{}_{}.json".format(size, "" if direct else "_fc",
+                                              version.hexdigest()[:8])
     if path.exists():
         return path
     code = ("import sys; sys.path.insert(0, {root!r})\n"
