@@ -1,6 +1,8 @@
 """`make bench`: the headless pipeline on the reference files and on the bundled sample at
-growing sizes, each as its own process (start to report written), beside DOMAIN.md's figures.
-Prints a table; asserts nothing (machines here are noisy: compare ratios within one run)."""
+growing sizes (its JSON, meshed by `bin/shipmesh mesh`: SHIPMESH_BENCH_SIZES, default 8,000,
+32,000 and 130,000 elements), each as its own process (start to report written), beside
+DOMAIN.md's figures. Prints a table; asserts nothing (machines here are noisy: compare ratios
+within one run). Peak MB is the largest resident size of any run so far (the sizes grow)."""
 
 import json
 import os
@@ -65,9 +67,14 @@ def main():
             print("{:10s} {:>7} {:>6.3f} {:>5.1f} {:>5.1f} {:>6.1f} {:>6.3f} {:>41}".format(
                 "  seed", s[5], s[0], s[1], s[2], s[3], s[4], "{:.1f} s".format(s[6])))
         walls = {}
+        sys.path.insert(0, str(ROOT))
+        from freecad_shipmesh.core import formats, sample
+
         for target in [int(x) for x in os.environ.get("SHIPMESH_BENCH_SIZES",
-                                                      "3000,12000,48000").split(",")]:
-            report, wall, err = run(["demo", "--elements", str(target)], tmp / str(target))
+                                                      "8000,32000,130000").split(",")]:
+            source = tmp / "sample{}.json".format(target)
+            formats.dump(sample.sample_for_elements(target), source)
+            report, wall, err = run(["mesh", str(source)], tmp / str(target))
             if report is None:
                 print("sample {:>6} FAILED {}".format(target, err))
                 continue

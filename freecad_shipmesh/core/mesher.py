@@ -440,8 +440,9 @@ def _least_squares_alignment(u0, node, movable, total, off, length, forward, fix
     residual = apply_t(d - apply(u))
     direction = residual.copy()
     norm = residual @ residual
+    enough = 1e-16 * max(norm, 1e-300)  # residual down by 1e-8: nodes placed to ~1e-8
     for _ in range(ALIGN_ITERATIONS):
-        if norm < 1e-20:
+        if norm < enough:
             break
         q = apply_t(apply(direction))
         step = norm / max(direction @ q, 1e-300)
