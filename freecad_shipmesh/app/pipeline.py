@@ -231,6 +231,9 @@ def _add_options(parser):
     g.add_argument("--refinement-sequence", default="",
                    help="comma-separated size factors to mesh again at, keeping the most regular "
                    "mesh of fewest nodes (e.g. 0.9,0.8; default none)")
+    g.add_argument("--time-limit", type=float, default=defaults.time_limit,
+                   help="seconds the Gmsh stage may take before it is stopped and the run fails "
+                   "with exit code 3 (default: no limit)")
     g.add_argument("--processes", type=int, default=defaults.processes,
                    help="Gmsh processes meshing parts of the model at once (default "
                    "%(default)s)")
@@ -269,6 +272,8 @@ def options_from_args(args):
         raise DictionaryError("--refinement-sequence: size factors lie between 0.2 and 5")
     if args.processes < 1:
         raise DictionaryError("--processes: at least 1")
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise DictionaryError("--time-limit: a positive number of seconds")
     return MeshOptions(
         tolerance=args.tolerance, min_size=args.min_size, max_size=args.max_size,
         size_factor=args.size_factor, web_strips=args.web_strips, web_ratio=args.web_ratio,
@@ -279,7 +284,7 @@ def options_from_args(args):
         formats=formats_out, render=not args.no_render, align_junctions=args.align_junctions,
         web_size=args.web_size, recombination_fallback=not args.no_recombination_fallback,
         refinement_sequence=factors, processes=args.processes,
-        align_nodes=not args.no_align_nodes)
+        align_nodes=not args.no_align_nodes, time_limit=args.time_limit)
 
 
 def build_parser():

@@ -99,6 +99,19 @@ def _claim(queue_read):
     return struct.unpack("<I", data)[0] if len(data) == 4 else None
 
 
+def die_with_parent():
+    """Ask Linux to kill this process when its parent ends (prctl PR_SET_PDEATHSIG), so that
+    a copy never outlives a process that was killed or timed out; nothing elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def _start_copy(work, queue_read):
     """Fork a copy that works through the queue and sends ({task: result}, complete) pickled;
     (pid, read end of its pipe)."""
@@ -107,6 +120,7 @@ def _start_copy(work, queue_read):
     if pid == 0:  # the copy: work, send, leave without any clean-up
         status = 1
         try:
+            die_with_parent()
             os.close(read_fd)
             out, complete = {}, True
             try:

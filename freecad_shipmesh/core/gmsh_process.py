@@ -16,13 +16,17 @@ import contextlib
 import os
 import pathlib
 import pickle
+import select
 import signal
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 
 from .mesher import MeshingError, mesh_structure
+
+from .forked import die_with_parent
 
 _CODE = "from freecad_shipmesh.core import gmsh_process; gmsh_process.serve()"
 _PACKAGE_ROOT = str(pathlib.Path(__file__).resolve().parents[2])
@@ -104,7 +108,7 @@ class GmshProcess:
         try:
             process = subprocess.Popen([sys.executable, "-c", _CODE], stdin=subprocess.PIPE,
                                        stdout=subprocess.PIPE, stderr=stderr, env=env,
-                                       close_fds=True)
+                                       close_fds=True, preexec_fn=die_with_parent)
         except OSError as exc:
             stderr.close()
             return cls(mode="in-process (could not start a Gmsh process: {})".format(exc))
@@ -145,25 +149,37 @@ class GmshProcess:
 
     def mesh(self, refined, options, progress=None):
         """(ShellMesh, info) of the refined structure, meshed in the process; MeshingError
-        when Gmsh fails or the process dies (the message says how), ValueError for an
-        unknown choice in the options."""
+        when Gmsh fails, the process dies or it takes longer than options.time_limit seconds
+        (the message says how, and what it was meshing last), ValueError for an unknown
+        choice in the options."""
         if self.process is None:
             mesh, info = mesh_structure(refined, options, progress)
             info["process"] = self.mode
             return mesh, info
         say = progress or (lambda fraction, message: None)
+        limit = getattr(options, "time_limit", None)
+        deadline = None if not limit else time.monotonic() + float(limit)
+        last = "nothing yet"
         try:
             self._send((refined, options))
             while True:
+                if deadline is not None:
+                    ready, _, _ = select.select([self.process.stdout], [], [],
+                                                max(0.0, deadline - time.monotonic()))
+                    if not ready:
+                        raise MeshingError("Gmsh did not finish within the time limit of {:g} s;"
+                                           " it was at: {}".format(float(limit), last))
                 try:
                     message = pickle.load(self.process.stdout)
                 except (EOFError, pickle.UnpicklingError):
                     code = self.process.wait()
                     how = ("signal {}".format(-code) if code < 0 else "exit code {}".format(code))
                     tail = self._stderr_tail()
-                    raise MeshingError("the Gmsh process died ({}) while meshing{}".format(
-                        how, ": " + tail.splitlines()[-1] if tail else "")) from None
+                    raise MeshingError("the Gmsh process died ({}) while meshing{}; it was at: "
+                                       "{}".format(how, ": " + tail.splitlines()[-1] if tail
+                                                   else "", last)) from None
                 if message[0] == "progress":
+                    last = message[2]
                     say(message[1], message[2])
                     continue
                 break

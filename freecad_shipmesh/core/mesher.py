@@ -697,7 +697,7 @@ def partition(model, mapped, seg, workers, part_elements=None):
     return parts, shares
 
 
-def mesh_surfaces(model, mapped, seg, options, recombination):
+def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     """The 2D mesh of every surface, as snapshots: the 1D mesh first (every curve's count is
     prescribed), then the parts of the surfaces, on `options.processes` cores at once (forked
     copies where the platform allows: they share the 1D mesh made before the fork, so the
@@ -714,9 +714,18 @@ def mesh_surfaces(model, mapped, seg, options, recombination):
     workers = forked.default_workers(max(1, int(options.processes)))
     parts, shares = partition(model, mapped, seg, workers)
     shown = _Shown([int(s) for s in model.surfaces])
+    say = say or (lambda fraction, message: None)
+    done = []
+
+    def on_done(k, by):
+        done.append(k)
+        say(len(done) / max(len(parts), 1), "part {} of {} meshed{}: {} faces of plates {}"
+            .format(len(done), len(parts), "" if by is None else " by process {}".format(by),
+                    len(parts[k]), _plate_list(model, parts[k])))
+
     results, failed = forked.run_tasks(
         lambda k: mesh_part(parts[k], model, shown, mapped, known, recombination, other,
-                            options.optimize), [], workers, shares=shares)
+                            options.optimize), [], workers, on_done=on_done, shares=shares)
     snapshots, tried, kept = {}, 0, 0
     for k in range(len(parts)):
         snapshots.update(results[k][0])
@@ -726,6 +735,13 @@ def mesh_surfaces(model, mapped, seg, options, recombination):
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "parts": len(parts), "tried": tried,
                        "kept": kept, "failed_processes": failed}
+
+
+def _plate_list(model, surfaces, most=6):
+    """The plates of these surfaces, for a progress line: 'a, b, c (and 4 more)'."""
+    plates = sorted({str(model.surface_plate[s]) for s in surfaces})
+    more = " (and {} more)".format(len(plates) - most) if len(plates) > most else ""
+    return ", ".join(plates[:most]) + more
 
 
 def _optimize(optimize):
@@ -907,7 +923,9 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     say(0.0, "meshing at {:g} x the sizes: {} of {} faces mapped, {} parity fixes".format(
         factor, len(mapped), len(model.surfaces), flips))
     try:
-        overrides, info["parts"] = mesh_surfaces(model, mapped, seg, options, recombination)
+        overrides, info["parts"] = mesh_surfaces(
+            model, mapped, seg, options, recombination,
+            lambda fraction, message: say(0.05 + 0.95 * fraction, message))
     except MeshingError:
         raise
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error

@@ -40,6 +40,7 @@ class MeshOptions:
     # after the first mesh (e.g. (0.9, 0.8)); the most regular quads within 1 point of xi, then
     # the fewest nodes, is kept (see core.mesher.mesh_structure)
     processes: int = 2  # separate Gmsh processes meshing parts of the model (1: in process)
+    time_limit: float = None  # s the Gmsh stage may take before it is stopped (None: no limit)
     # Quality
     degenerate_angle: float = 20.0  # degrees: a triangle with an angle below this is degenerate
     degenerate_ratio: float = 0.1  # shortest/longest edge below this makes a triangle degenerate

@@ -80,7 +80,7 @@ def option_arguments(options):
                         ("recombination", "--recombination"), ("smoothing", "--smoothing"),
                         ("degenerate_angle", "--degenerate-angle"),
                         ("degenerate_ratio", "--degenerate-ratio"), ("web_size", "--web-size"),
-                        ("processes", "--processes")):
+                        ("processes", "--processes"), ("time_limit", "--time-limit")):
         value = getattr(options, field)
         if value is not None and value != getattr(default, field):
             args += [flag, str(value)]

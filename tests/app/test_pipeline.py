@@ -4,6 +4,7 @@ import json
 import pathlib
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -106,7 +107,8 @@ def test_help_lists_the_options(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--refinement-sequence", "0.9,x"], "--refinement-sequence"),
     (["--refinement-sequence", "0.01"], "between 0.2 and 5"),
-    (["--processes", "0"], "--processes")])
+    (["--processes", "0"], "--processes"),
+    (["--time-limit", "0"], "--time-limit")])
 def test_bad_options_exit_2_and_say_which(tmp_path, args, message):
     src = tmp_path / "panel.json"
     formats.dump(stiffened_panel(), src)
@@ -142,3 +144,32 @@ def test_reference_files_mesh_conforming(key, tmp_path):
     assert all(entry["passed"] for entry in report["checks"].values())
     assert report["lambda"] > 80
     assert report["tau"] < 10
+
+
+def _gmsh_processes():
+    """Pids of Gmsh processes (core/gmsh_process.py) still running on this machine."""
+    found = []
+    for entry in pathlib.Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if b"gmsh_process" in (entry / "cmdline").read_bytes():
+                    found.append(int(entry.name))
+            except OSError:
+                pass
+    return found
+
+
+def test_a_time_limit_stops_gmsh_and_says_where_it_was(tmp_path):
+    before = set(_gmsh_processes())
+    src = tmp_path / "panel.json"
+    formats.dump(stiffened_panel(), src)
+    done = run_cli(["mesh", str(src), "-o", str(tmp_path / "out"), "--time-limit", "0.05",
+                    "--refinement-sequence", "0.9,0.8,0.7"], tmp_path)
+    assert done.returncode == 3, done.stderr[-2000:]
+    assert "did not finish within the time limit of 0.05 s" in done.stderr
+    assert "it was at:" in done.stderr
+    for _ in range(50):  # the Gmsh process and its forked copies end with it
+        if not set(_gmsh_processes()) - before:
+            break
+        time.sleep(0.1)
+    assert not set(_gmsh_processes()) - before

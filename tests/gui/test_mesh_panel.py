@@ -238,7 +238,7 @@ def test_every_panel_option_reaches_the_worker_unchanged():
                          recombination="simple", smoothing=2, degenerate_angle=15.0,
                          degenerate_ratio=0.2, web_size="coarse", processes=1,
                          refinement_sequence=(0.9, 0.8), transfinite=False, align_nodes=False,
-                         recombination_fallback=False)
+                         recombination_fallback=False, time_limit=300.0)
     for options in (MeshOptions(), chosen):
         args = pipeline.build_parser().parse_args(
             ["mesh", "in.json", "-o", "out"] + task_mesh.option_arguments(options))
