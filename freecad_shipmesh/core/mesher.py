@@ -32,7 +32,7 @@ MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' node
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 ARC_SEGMENTS = 8  # an opening gets at least this many segments around
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
-PART_ELEMENTS = 500  # estimated elements Gmsh meshes at once (see mesh_parts)
+PART_ELEMENTS = 250  # estimated elements Gmsh meshes at once (see mesh_parts)
 
 
 class MeshingError(RuntimeError):
