@@ -333,7 +333,7 @@ def main(argv=None):
 def _job(args, progress, gmsh):
     """main's work, with its exit code."""
     from ..core.dictionary import DictionaryError
-    from ..core.mesher import MeshingError
+    from ..core.errors import MeshingError
     from ..freecad_path import ensure_freecad
 
     ensure_freecad()

@@ -24,7 +24,7 @@ import tempfile
 import threading
 import time
 
-from .mesher import MeshingError, mesh_structure
+from .errors import MeshingError
 
 from .forked import die_with_parent
 
@@ -40,6 +40,7 @@ def serve(stdin=None, stdout=None):
     import traceback
 
     from . import quality  # noqa: F401 - imported before the job: the per-face scores need it
+    from .mesher import mesh_structure
 
     if stdout is None:
         stdout = os.fdopen(os.dup(1), "wb")
@@ -153,6 +154,8 @@ class GmshProcess:
         (the message says how, and what it was meshing last), ValueError for an unknown
         choice in the options."""
         if self.process is None:
+            from .mesher import mesh_structure
+
             mesh, info = mesh_structure(refined, options, progress)
             info["process"] = self.mode
             return mesh, info

@@ -22,6 +22,7 @@ import numpy as np
 import gmsh
 
 from . import forked
+from .errors import MeshingError  # noqa: F401 - raised here, caught as mesher.MeshingError
 from .mesh import ShellMesh
 
 ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "frontal-quad": 8,
@@ -33,10 +34,6 @@ MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 ARC_SEGMENTS = 8  # an opening gets at least this many segments around
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
 PART_ELEMENTS = 250  # estimated elements Gmsh meshes at once (see mesh_parts)
-
-
-class MeshingError(RuntimeError):
-    """Gmsh failed; the message says where (surface and plate)."""
 
 
 def _match(reference_xyz, reference_size, xyz, size, scale):
