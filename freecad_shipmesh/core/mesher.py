@@ -339,10 +339,15 @@ def surface_score(snapshot, known):
     sorted tags and coordinates of the 1D mesh, which the snapshot's elements also use."""
     from . import quality
 
-    tags = np.concatenate([known[0], snapshot[0]])
-    xyz = np.vstack([known[1], snapshot[1]])
-    order = np.argsort(tags, kind="stable")
-    tags, xyz = tags[order], xyz[order]
+    inner_tags, inner_xyz, quads, tris = snapshot
+    tags = np.unique(np.concatenate([quads.ravel(), tris.ravel()]))  # the nodes used, sorted
+    order = np.argsort(inner_tags)
+    at = np.clip(np.searchsorted(inner_tags, tags, sorter=order), 0, max(len(order) - 1, 0))
+    inner = order[at] if len(order) else np.zeros(len(tags), dtype=np.int64)
+    is_inner = (inner_tags[inner] == tags) if len(order) else np.zeros(len(tags), dtype=bool)
+    on_curve = np.clip(np.searchsorted(known[0], tags), 0, len(known[0]) - 1)
+    xyz = np.where(is_inner[:, None], inner_xyz[inner] if len(order) else 0.0,
+                   known[1][on_curve])  # by node, without sorting the whole 1D mesh again
     score = 0.0
     for conn, metrics, limit in ((snapshot[2], quality.quad_metrics, 1.0 / 3.0),
                                  (snapshot[3], quality.triangle_metrics, 0.2)):
