@@ -255,6 +255,11 @@ def time_model_calls(gmsh, model):
         ("getElements(2) all at once (alternative)", lambda: gmsh.model.mesh.getElements(2)),
         ("getElements(1) all at once (alternative)", lambda: gmsh.model.mesh.getElements(1)),
     ]
+    return min_of_3(calls)
+
+
+def min_of_3(calls):
+    """(label, least wall time of 3 calls) for each (label, call)."""
     out = []
     for label, call in calls:
         best = float("inf")
@@ -287,15 +292,7 @@ def time_refine_calls(refined):
          lambda: [v.hashCode() for f in faces for v in f.Vertexes]),
         ("exportBrepToString", lambda: shape.exportBrepToString()),
     ]
-    out = []
-    for label, call in calls:
-        best = float("inf")
-        for _ in range(3):
-            t = time.perf_counter()
-            call()
-            best = min(best, time.perf_counter() - t)
-        out.append((label, best))
-    return out
+    return min_of_3(calls)
 
 
 def part_stages(input_path, repeat):

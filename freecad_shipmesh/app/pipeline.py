@@ -174,7 +174,7 @@ def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
     timings["report"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - progress.t0
     timings["cpu_main"] = time.process_time()  # this process, from its start
-    if resource is not None:  # finished child processes (e.g. the mesher's forked recombination)
+    if resource is not None:  # finished child processes (the Gmsh process and forked copies)
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
         timings["cpu_children"] = children.ru_utime + children.ru_stime
     report = report_mod.write_report_json(os.path.join(outdir, "report.json"), result["summary"],

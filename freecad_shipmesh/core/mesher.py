@@ -254,14 +254,12 @@ def _skew(sides, seg, length):
     """Largest shear angle (degrees) of a mapped grid whose opposite sides place their nodes
     differently (a side made of curves of unequal spacing against a uniform one)."""
     worst = 0.0
-    for a, b, cross in ((0, 2, (1, 3)), (1, 3, (0, 2))):
+    for a, b in ((0, 2), (1, 3)):
         fa = _fractions(sides[a], seg, length)
         fb = 1.0 - _fractions(sides[b], seg, length)[::-1]
         if len(fa) != len(fb) or len(fa) == 0:
             continue
-        span = 0.5 * (sum(length[c] for c in sides[a]) + sum(length[c] for c in sides[b]))
-        height = np.mean([sum(length[c] for c in sides[k]) / sum(seg[c] for c in sides[k])
-                          for k in cross])
+        span, height = _span_height(sides, seg, length, a)
         shift = float(np.max(np.abs(fa - fb))) * span
         worst = max(worst, float(np.degrees(np.arctan2(shift, height))))
     return worst
@@ -400,12 +398,11 @@ def _side_curves(model, start, side):
 ALIGN_REGULARISATION = 1e-3  # weight pulling each node back to its uniform place
 
 
-def _span_height(model, sides, seg, a):
+def _span_height(sides, seg, length, a):
     """Length of the sides a and a + 2 of a mapped face (mean) and the spacing across them: a
     shift s of a grid line's ends along them shears it by atan(s * span / height)."""
-    span = 0.5 * (sum(model.length[c] for c in sides[a]) +
-                  sum(model.length[c] for c in sides[(a + 2) % 4]))
-    height = np.mean([sum(model.length[c] for c in sides[k]) / sum(seg[c] for c in sides[k])
+    span = 0.5 * (sum(length[c] for c in sides[a]) + sum(length[c] for c in sides[(a + 2) % 4]))
+    height = np.mean([sum(length[c] for c in sides[k]) / sum(seg[c] for c in sides[k])
                       for k in ((a + 1) % 4, (a + 3) % 4)])
     return span, float(height)
 
@@ -509,7 +506,7 @@ def align_nodes(model, mapped, seg):
             slot_info.extend(sa)
             slot_info.extend(sb)
             n = len(sa)
-            span, height = _span_height(model, sides, seg, a)
+            span, height = _span_height(sides, seg, model.length, a)
             for i in range(n):  # side b runs the other way round
                 pair_a.append(base + i)
                 pair_b.append(base + n + (n - 1 - i))
@@ -925,28 +922,28 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     say(0.0, "meshing at {:g} x the sizes: {} of {} faces mapped, {} parity fixes".format(
         factor, len(mapped), len(model.surfaces), flips))
     try:
-        overrides, info["parts"] = mesh_surfaces(
+        snapshots, info["parts"] = mesh_surfaces(
             model, mapped, seg, options, recombination,
             lambda fraction, message: say(0.05 + 0.95 * fraction, message))
     except MeshingError:
         raise
     except Exception as exc:  # gmsh raises a bare Exception carrying its last error
         raise MeshingError("Gmsh failed: {}".format(exc)) from None
-    return _extract(model, refined, overrides), info
+    return _extract(model, refined, snapshots), info
 
 
-def _extract(model, refined, overrides=None):
-    """The ShellMesh of the current Gmsh model, with the surfaces in `overrides` taken from
-    their snapshots (interior nodes renumbered after Gmsh's), unused nodes dropped."""
-    overrides = overrides or {}
+def _extract(model, refined, snapshots):
+    """The ShellMesh of the 1D mesh Gmsh holds and every surface's snapshot: each snapshot's
+    interior nodes are renumbered after the 1D mesh's (copies made them with the same tags);
+    nodes no element uses are dropped."""
     node_tags, xyz, _ = gmsh.model.mesh.getNodes()
     node_tags = np.asarray(node_tags, dtype=np.int64)
     xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
     renumbered = {}
     next_tag = int(node_tags.max()) + 1 if len(node_tags) else 1
     extra_tags, extra_xyz = [], []
-    for s in (int(s) for s in model.surfaces if int(s) in overrides):
-        tags, coords = overrides[s][:2]
+    for s in (int(s) for s in model.surfaces if int(s) in snapshots):
+        tags, coords = snapshots[s][:2]
         new = np.arange(next_tag, next_tag + len(tags), dtype=np.int64)
         next_tag += len(tags)
         extra_tags.append(new)
@@ -961,9 +958,9 @@ def _extract(model, refined, overrides=None):
     nodes = xyz[order]
 
     def surface_elements(s, kind):
-        if s not in overrides:
-            return _elements(2, s, kind)[1]
-        conn = overrides[s][2 if kind == 3 else 3]
+        if s not in snapshots:  # raised below as a surface without elements
+            return np.zeros((0, 4 if kind == 3 else 3), dtype=np.int64)
+        conn = snapshots[s][2 if kind == 3 else 3]
         old, new = renumbered[s]
         if not len(old):
             return conn
