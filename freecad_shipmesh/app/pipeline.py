@@ -228,6 +228,9 @@ def _add_options(parser):
                    help="keep curve nodes uniform (T-junctions then shear mapped faces)")
     g.add_argument("--no-recombination-fallback", action="store_true",
                    help="do not remesh faces with bad elements with the other recombination")
+    g.add_argument("--no-reuse-congruent", action="store_true",
+                   help="mesh every face, also those congruent to another (by default a face "
+                   "whose boundary nodes are another's moved takes a moved copy of its mesh)")
     g.add_argument("--refinement-sequence", default="",
                    help="comma-separated size factors to mesh again at, keeping the most regular "
                    "mesh of fewest nodes (e.g. 0.9,0.8; default none)")
@@ -256,6 +259,45 @@ def _add_options(parser):
                         help="stderr progress as text lines or one JSON object a line")
 
 
+# MeshOptions fields and the flags that set them, for options_from_args and for whoever
+# builds a command line from options (the GUI's worker): one table, so the two stay inverse.
+VALUE_FLAGS = (("tolerance", "--tolerance"), ("min_size", "--min-size"),
+               ("max_size", "--max-size"), ("size_factor", "--size-factor"),
+               ("web_strips", "--web-strips"), ("web_ratio", "--web-ratio"),
+               ("web_size", "--web-size"), ("algorithm", "--algorithm"),
+               ("recombination", "--recombination"), ("time_limit", "--time-limit"),
+               ("processes", "--processes"), ("smoothing", "--smoothing"),
+               ("optimize", "--optimize"), ("degenerate_angle", "--degenerate-angle"),
+               ("degenerate_ratio", "--degenerate-ratio"))
+OFF_FLAGS = (("virtual_stiffeners", "--no-virtual-stiffeners"),
+             ("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
+             ("recombination_fallback", "--no-recombination-fallback"),
+             ("reuse_congruent", "--no-reuse-congruent"), ("render", "--no-render"))
+ON_FLAGS = (("align_junctions", "--align-junctions"),)
+
+
+def _dest(flag):
+    return flag.lstrip("-").replace("-", "_")
+
+
+def option_arguments(options):
+    """The flags that make options_from_args give back `options` (only what differs from the
+    defaults)."""
+    default = MeshOptions()
+    args = []
+    for field, flag in VALUE_FLAGS:
+        value = getattr(options, field)
+        if value is not None and value != getattr(default, field):
+            args += [flag, str(value)]
+    args += [flag for field, flag in OFF_FLAGS if not getattr(options, field)]
+    args += [flag for field, flag in ON_FLAGS if getattr(options, field)]
+    if tuple(options.refinement_sequence or ()):
+        args += ["--refinement-sequence", ",".join(str(f) for f in options.refinement_sequence)]
+    if tuple(options.formats) != default.formats:
+        args += ["--format", ",".join(options.formats)]
+    return args
+
+
 def options_from_args(args):
     from ..core.dictionary import DictionaryError
 
@@ -274,17 +316,10 @@ def options_from_args(args):
         raise DictionaryError("--processes: at least 1")
     if args.time_limit is not None and args.time_limit <= 0:
         raise DictionaryError("--time-limit: a positive number of seconds")
-    return MeshOptions(
-        tolerance=args.tolerance, min_size=args.min_size, max_size=args.max_size,
-        size_factor=args.size_factor, web_strips=args.web_strips, web_ratio=args.web_ratio,
-        virtual_stiffeners=not args.no_virtual_stiffeners, algorithm=args.algorithm,
-        recombination=args.recombination, transfinite=not args.no_transfinite,
-        smoothing=args.smoothing, optimize=args.optimize,
-        degenerate_angle=args.degenerate_angle, degenerate_ratio=args.degenerate_ratio,
-        formats=formats_out, render=not args.no_render, align_junctions=args.align_junctions,
-        web_size=args.web_size, recombination_fallback=not args.no_recombination_fallback,
-        refinement_sequence=factors, processes=args.processes,
-        align_nodes=not args.no_align_nodes, time_limit=args.time_limit)
+    values = {field: getattr(args, _dest(flag)) for field, flag in VALUE_FLAGS}
+    values.update((field, not getattr(args, _dest(flag))) for field, flag in OFF_FLAGS)
+    values.update((field, bool(getattr(args, _dest(flag)))) for field, flag in ON_FLAGS)
+    return MeshOptions(formats=formats_out, refinement_sequence=factors, **values)
 
 
 def build_parser():

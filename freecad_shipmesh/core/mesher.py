@@ -21,6 +21,7 @@ import numpy as np
 
 import gmsh
 
+from . import congruent
 from . import forked
 from .errors import MeshingError  # noqa: F401 - raised here, caught as mesher.MeshingError
 from .mesh import ShellMesh
@@ -662,13 +663,13 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize):
     return done, tried, kept
 
 
-def partition(model, mapped, seg, workers, part_elements=None):
+def partition(model, mapped, seg, workers, surfaces=None, part_elements=None):
     """Parts of the surfaces of about part_elements estimated elements each (a mapped grid's
     count is known and costs little), at least one per worker, and each worker's share of them
     (largest first, each to the least loaded worker). Returns (parts, shares): a share is a
     list of part indices; the shares do not depend on timing, so neither does the mesh."""
     part_elements = part_elements or PART_ELEMENTS
-    surfaces = [int(s) for s in model.surfaces]
+    surfaces = [int(s) for s in (model.surfaces if surfaces is None else surfaces)]
     coarse = max(model.refined.max_size, 1e-9)
     work = []
     for s in surfaces:
@@ -711,7 +712,10 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     if options.recombination_fallback and recombination in (0, 1):
         other = 1 - recombination
     workers = forked.default_workers(max(1, int(options.processes)))
-    parts, shares = partition(model, mapped, seg, workers)
+    groups = congruent_classes(model, mapped) if options.reuse_congruent else []
+    copied = {m.face for group in groups for m in group[CONGRUENT_CANDIDATES:]}
+    parts, shares = partition(model, mapped, seg, workers,
+                              [int(s) for s in model.surfaces if int(s) not in copied])
     shown = _Shown([int(s) for s in model.surfaces])
     say = say or (lambda fraction, message: None)
     done = []
@@ -730,10 +734,45 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         snapshots.update(results[k][0])
         tried += results[k][1]
         kept += results[k][2]
+    copies = 0
+    for group in groups:
+        meshed = group[:CONGRUENT_CANDIDATES]
+        best = min(meshed, key=lambda m: surface_score(snapshots[m.face], known))
+        for member in group:
+            if member is not best:
+                snapshots[member.face] = congruent.Copy(best, member).snapshot(
+                    snapshots[best.face])
+                copies += 1
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "parts": len(parts), "tried": tried,
-                       "kept": kept, "failed_processes": failed}
+                       "kept": kept, "failed_processes": failed, "congruent_classes": len(groups),
+                       "congruent_copies": copies, "congruent_not_meshed": len(copied)}
+
+
+CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the best is copied
+
+
+def congruent_classes(model, mapped):
+    """Classes (lists of congruent.Member) of the free plane faces whose boundary nodes, and the
+    nodes of their embedded curves and points (told apart), are each other's moved rigidly:
+    the first CONGRUENT_CANDIDATES members are meshed, the best of those meshes (surface_score)
+    is moved onto all the others."""
+    faces = {}
+    for s in (int(s) for s in model.surfaces):
+        if s in mapped or gmsh.model.getType(2, s) != "Plane":
+            continue
+        tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=True)
+        tags, xyz, held = [tags], [xyz], [np.zeros(len(tags), dtype=bool)]
+        for dim, tag in gmsh.model.mesh.getEmbedded(2, s):
+            more_tags, more_xyz, _ = gmsh.model.mesh.getNodes(dim, tag, includeBoundary=True)
+            tags.append(more_tags)
+            xyz.append(more_xyz)
+            held.append(np.ones(len(more_tags), dtype=bool))
+        tags, first = np.unique(np.concatenate(tags).astype(np.int64), return_index=True)
+        faces[s] = (tags, np.concatenate(xyz).reshape(-1, 3)[first],
+                    np.concatenate(held)[first])
+    return congruent.classes(faces, model.scale)
 
 
 def _plate_list(model, surfaces, most=6):

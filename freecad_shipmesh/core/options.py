@@ -34,6 +34,8 @@ class MeshOptions:
     transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
     align_nodes: bool = True  # move curve nodes so opposite sides of mapped faces agree
     # (T-junctions otherwise shear the grid; faces still sheared > 20 degrees are meshed free)
+    reuse_congruent: bool = True  # a free face whose boundary nodes are another's moved
+    # rigidly takes a moved copy of that face's mesh instead of being meshed (core.congruent)
     smoothing: int = 5  # Laplacian smoothing passes (Mesh.Smoothing)
     optimize: str = "none"  # post optimisation passes: none | laplace2d | relocate2d
     refinement_sequence: tuple = ()  # size factors of boundary-controlled refinements to try

@@ -27,6 +27,7 @@ import FreeCAD
 import FreeCADGui
 
 from ..app import result as app_result
+from ..app.pipeline import option_arguments
 from . import defects as gui_defects
 from . import preferences
 from . import resources
@@ -67,30 +68,6 @@ def worker_command():
     if hook:
         return shlex.split(hook)
     return [python_executable(), resources.CLI]
-
-
-def option_arguments(options):
-    """bin/shipmesh flags for the panel's MeshOptions (only what differs from the defaults)."""
-    from ..core.options import MeshOptions
-
-    default = MeshOptions()
-    args = []
-    for field, flag in (("tolerance", "--tolerance"), ("min_size", "--min-size"),
-                        ("max_size", "--max-size"), ("algorithm", "--algorithm"),
-                        ("recombination", "--recombination"), ("smoothing", "--smoothing"),
-                        ("degenerate_angle", "--degenerate-angle"),
-                        ("degenerate_ratio", "--degenerate-ratio"), ("web_size", "--web-size"),
-                        ("processes", "--processes"), ("time_limit", "--time-limit")):
-        value = getattr(options, field)
-        if value is not None and value != getattr(default, field):
-            args += [flag, str(value)]
-    if tuple(options.refinement_sequence or ()):
-        args += ["--refinement-sequence", ",".join(str(f) for f in options.refinement_sequence)]
-    for field, flag in (("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
-                        ("recombination_fallback", "--no-recombination-fallback")):
-        if not getattr(options, field):
-            args.append(flag)
-    return args
 
 
 def parse_progress(line):

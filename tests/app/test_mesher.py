@@ -184,6 +184,24 @@ def test_each_face_keeps_the_better_recombination(small_sample):
     assert_conforming(both, dictionary, refined)
 
 
+def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
+    """The sample's web bands repeat: most are not meshed but copied, the copies join their
+    neighbours' nodes (the conformity checks), and the mesh is no worse than meshing each."""
+    dictionary, refined = small_sample
+    reused, info = mesh(refined)
+    every, info_every = mesh(refined, reuse_congruent=False)
+    parts = info["parts"]
+    assert parts["congruent_classes"] > 0
+    assert parts["congruent_not_meshed"] > 0
+    assert parts["congruent_copies"] >= parts["congruent_not_meshed"]
+    assert info_every["parts"]["congruent_copies"] == 0
+    assert_conforming(reused, dictionary, refined)
+    a = quality.summary(reused, quality.element_quality(reused))
+    b = quality.summary(every, quality.element_quality(every))
+    assert abs(a["elements"] - b["elements"]) <= 0.02 * b["elements"]
+    assert a["lambda"] >= b["lambda"] - 0.5
+
+
 def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_sample):
     dictionary, refined = small_sample
     result, info = mesh(refined, refinement_sequence=(0.8,))

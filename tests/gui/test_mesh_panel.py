@@ -230,16 +230,25 @@ def test_a_selected_group_meshes_its_members(sample_doc, monkeypatch, tmp_path):
 
 def test_every_panel_option_reaches_the_worker_unchanged():
     """The flags the panel passes parse back, through the CLI's own parser, to the very
-    options the panel holds."""
+    options the panel holds: every field of MeshOptions changed from its default at once."""
+    import dataclasses
+
     from freecad_shipmesh.app import pipeline
     from freecad_shipmesh.core.options import MeshOptions
 
-    chosen = MeshOptions(tolerance=2.0, min_size=80.0, max_size=120.0, algorithm="frontal",
-                         recombination="simple", smoothing=2, degenerate_angle=15.0,
-                         degenerate_ratio=0.2, web_size="coarse", processes=1,
-                         refinement_sequence=(0.9, 0.8), transfinite=False, align_nodes=False,
-                         recombination_fallback=False, time_limit=300.0)
-    for options in (MeshOptions(), chosen):
+    chosen = MeshOptions(tolerance=2.0, min_size=80.0, max_size=120.0, size_factor=0.9,
+                         web_strips=3, web_ratio=5.0, algorithm="frontal",
+                         recombination="simple", smoothing=2, optimize="laplace2d",
+                         degenerate_angle=15.0, degenerate_ratio=0.2, web_size="coarse",
+                         processes=1, refinement_sequence=(0.9, 0.8), transfinite=False,
+                         align_nodes=False, recombination_fallback=False, time_limit=300.0,
+                         reuse_congruent=False, virtual_stiffeners=False,
+                         align_junctions=True, render=False, formats=("msh", "bdf"))
+    default = MeshOptions()
+    same = [f.name for f in dataclasses.fields(MeshOptions)
+            if getattr(chosen, f.name) == getattr(default, f.name)]
+    assert same == [], "fields the round trip does not exercise: {}".format(same)
+    for options in (default, chosen):
         args = pipeline.build_parser().parse_args(
             ["mesh", "in.json", "-o", "out"] + task_mesh.option_arguments(options))
         assert pipeline.options_from_args(args) == options
