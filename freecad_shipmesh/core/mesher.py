@@ -636,36 +636,59 @@ def _generate_part(surfaces, shown, recombination, optimize, model):
                                                         for s in surfaces})[:8]), exc)) from None
 
 
-def mesh_part(part, model, shown, mapped, known, first, other, optimize):
+def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore=()):
     """Snapshots of one part's surfaces, meshed with the 1D mesh as it is; the part's 2D mesh
     is cleared once copied, so Gmsh never holds more than one part (its topological
     optimisation after recombination walks every element of the model once per surface:
     quadratic in the model when the whole is meshed at once). With `other` (a recombination),
     each unstructured surface with non-conforming elements or triangles is meshed again with
-    it, and whichever result measured better is kept.
-    Returns ({surface: snapshot}, surfaces tried with the other, surfaces that kept it)."""
+    it, and whichever result measured better is kept; the surfaces in `explore` that are still
+    not perfect are also meshed with each of EXPLORED_VARIANTS (their meshes are copied onto
+    many congruent faces: see mesh_surfaces).
+    Returns ({surface: snapshot}, surfaces meshed again, surfaces that kept another mesh)."""
     _generate_part(part, shown, first, optimize, model)
     done = {s: _snapshot(s) for s in part}
+    scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
     tried = kept = 0
-    if other is not None:
-        scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
-        retry = [s for s, score in scores.items() if score > 0]
-        if retry:
-            gmsh.model.mesh.clear([(2, s) for s in retry])
-            _generate_part(retry, shown, other, optimize, model)
-            tried = len(retry)
-            for s in retry:
-                again = _snapshot(s)
-                if surface_score(again, known) < scores[s]:
-                    done[s] = again
-                    kept += 1
+    variants = [(None, other)] if other is not None else []
+    for algorithm, recombination in variants + list(EXPLORED_VARIANTS):
+        retry = [s for s, score in scores.items() if score > 0
+                 and (algorithm is None or s in explore)]
+        if not retry:
+            continue
+        gmsh.model.mesh.clear([(2, s) for s in retry])
+        for s in retry if algorithm is not None else ():
+            gmsh.model.mesh.setAlgorithm(2, s, ALGORITHMS[algorithm])
+        try:
+            _generate_part(retry, shown, recombination, optimize, model)
+        finally:
+            for s in retry if algorithm is not None else ():
+                gmsh.model.mesh.setAlgorithm(2, s, int(gmsh.option.getNumber("Mesh.Algorithm")))
+        tried += len(retry)
+        for s in retry:
+            again = _snapshot(s)
+            score = surface_score(again, known)
+            if score < scores[s]:
+                done[s], scores[s] = again, score
+                kept += 1
+        gmsh.model.mesh.clear([(2, s) for s in retry])
     gmsh.model.mesh.clear([(2, s) for s in part])
     return done, tried, kept
 
 
-def partition(model, mapped, seg, workers, surfaces=None, part_elements=None):
+EXPLORED_VARIANTS = (("delaunay", 1), ("frontal", 1))  # (algorithm, recombination: Blossom)
+# tried as well on the meshed members of classes of EXPLORE_CLASS or more congruent faces,
+# whose mesh is copied many times. The sample's webs with openings (classes of 9 to 99 bands)
+# at 32k elements: non-conforming elements 2,560 -> 1,930 (lambda 92.1 -> 94.4, tau 3.9 ->
+# 2.5) for 6 % more elements, xi 58.5 -> 54.2 and eta_bar 0.859 -> 0.836; MeshAdapt and the
+# simple recombination won on few faces. G1, G2 and W1 have no class that large.
+EXPLORE_CLASS = 8
+
+
+def partition(model, mapped, seg, workers, surfaces=None, explore=(), part_elements=None):
     """Parts of the surfaces of about part_elements estimated elements each (a mapped grid's
-    count is known and costs little), at least one per worker, and each worker's share of them
+    count is known and costs little; a face in `explore` is meshed more often), at least one per
+    worker, and each worker's share of them
     (largest first, each to the least loaded worker). Returns (parts, shares): a share is a
     list of part indices; the shares do not depend on timing, so neither does the mesh."""
     part_elements = part_elements or PART_ELEMENTS
@@ -677,7 +700,8 @@ def partition(model, mapped, seg, workers, surfaces=None, part_elements=None):
             sides = mapped[s][1]
             work.append(0.1 * sum(seg[c] for c in sides[0]) * sum(seg[c] for c in sides[1]))
         else:
-            work.append(max(model.area[s] / coarse ** 2, 1.0))
+            work.append(max(model.area[s] / coarse ** 2, 1.0)
+                        * (1 + len(EXPLORED_VARIANTS) * (s in explore)))
     if not surfaces:
         return [], [[] for _ in range(workers)]
     cumulative = np.cumsum(work)
@@ -714,8 +738,10 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     workers = forked.default_workers(max(1, int(options.processes)))
     groups = congruent_classes(model, mapped) if options.reuse_congruent else []
     copied = {m.face for group in groups for m in group[CONGRUENT_CANDIDATES:]}
+    explore = {m.face for group in groups if len(group) >= EXPLORE_CLASS
+               for m in group[:CONGRUENT_CANDIDATES]}
     parts, shares = partition(model, mapped, seg, workers,
-                              [int(s) for s in model.surfaces if int(s) not in copied])
+                              [int(s) for s in model.surfaces if int(s) not in copied], explore)
     shown = _Shown([int(s) for s in model.surfaces])
     say = say or (lambda fraction, message: None)
     done = []
@@ -728,7 +754,7 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
 
     results, failed = forked.run_tasks(
         lambda k: mesh_part(parts[k], model, shown, mapped, known, recombination, other,
-                            options.optimize), [], workers, on_done=on_done, shares=shares)
+                            options.optimize, explore), [], workers, on_done=on_done, shares=shares)
     snapshots, tried, kept = {}, 0, 0
     for k in range(len(parts)):
         snapshots.update(results[k][0])

@@ -202,6 +202,27 @@ def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
     assert a["lambda"] >= b["lambda"] - 0.5
 
 
+def test_faces_copied_many_times_are_also_meshed_with_other_algorithms(small_sample,
+                                                                       monkeypatch):
+    """The candidates of a large class of congruent faces also try EXPLORED_VARIANTS: the
+    mesh is nowhere worse by the score that picks them (one part, so nothing else moves)."""
+    dictionary, refined = small_sample
+    monkeypatch.setattr(mesher, "EXPLORE_CLASS", 2)
+    monkeypatch.setattr(mesher, "PART_ELEMENTS", 10 ** 9)
+    explored, info = mesh(refined, processes=1)
+    monkeypatch.setattr(mesher, "EXPLORED_VARIANTS", ())
+    plain, info_plain = mesh(refined, processes=1)
+    assert info["parts"]["parts"] == info_plain["parts"]["parts"] == 1
+    assert info["parts"]["tried"] > info_plain["parts"]["tried"]
+
+    def score(result):
+        bad = np.count_nonzero(~quality.element_quality(result).conforming)
+        return bad + 0.3 * len(result.triangles)
+
+    assert score(explored) <= score(plain)
+    assert_conforming(explored, dictionary, refined)
+
+
 def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_sample):
     dictionary, refined = small_sample
     result, info = mesh(refined, refinement_sequence=(0.8,))
