@@ -1052,15 +1052,15 @@ def _extract(model, refined, snapshots):
         if not len(quads[-1]) and not len(tris[-1]):
             raise MeshingError("surface {} of plate {} has no elements".format(
                 s, model.surface_plate[s]))
-    beams, beam_rod, curve_edges = [], [], []
-    for c in model.curves:
-        c = int(c)
-        _, conn = _elements(1, c, 1)
-        curve_edges.append(conn)
-        rod = model.curve_rod.get(c)
+    beams, beam_rod = [], []
+    for c in model.curves:  # only the rods' curves one by one: 20k calls cost ~1 s at 130k
+        rod = model.curve_rod.get(int(c))
         if rod is not None:
+            _, conn = _elements(1, int(c), 1)
             beams.append(conn)
             beam_rod.append(np.full(len(conn), rod_index[rod], dtype=np.int64))
+    curve_edges = [np.asarray(gmsh.model.mesh.getElementsByType(1)[1],
+                              dtype=np.int64).reshape(-1, 2)]
     quads = np.vstack(quads) if quads else np.zeros((0, 4), np.int64)
     tris = np.vstack(tris) if tris else np.zeros((0, 3), np.int64)
     quad_plate = np.concatenate(quad_plate) if quad_plate else np.zeros(0, np.int64)
