@@ -356,8 +356,10 @@ def _opening_faces(dictionary, out):
         plate = dictionary.plates[pid]
         frame = dictionary.plate_frame(plate)
         for j, opening in enumerate(plate.openings):
-            wire = Part.Wire([shapes._segment_edge(seg) for seg in opening.segments(frame)])
-            out.holes.append(("{} opening {}".format(pid, j + 1), Part.Face(wire)))
+            segments = opening.segments(frame)
+            wire = Part.Wire([shapes._segment_edge(seg) for seg in segments])
+            out.holes.append(("{} opening {}".format(pid, j + 1),
+                              shapes.opening_face(wire, segments, frame)))
 
 
 def _faces_as_brep(dictionary, plate_ids):

@@ -57,20 +57,30 @@ def _segment_edge(segment):
 
 def _signed_outline_area(segments, frame):
     """Signed area (counter-clockwise about the frame's normal is positive) of a closed outline,
-    the sign being what decides whether an opening's wire must be reversed."""
+    the sign being what decides whether an opening's wire must be reversed: the polygon of the
+    segments' ends plus each arc's circular segment (sweep from the inscribed angle at its
+    middle point, pi - sweep / 2), all segments at once in the frame's plane."""
     origin, ex, ey = frame
-    normal = np.cross(ex, ey)
-    total = 0.0
-    for seg in segments:
-        p = np.asarray(seg.points, dtype=float)
-        u = (p - origin) @ ex
-        v = (p - origin) @ ey
-        total += 0.5 * (u[0] * v[-1] - u[-1] * v[0])
-        if seg.kind == "arc":
-            _, radius, sweep = core.arc_geometry(p[0], p[1], p[2])
-            bulge = 0.5 * radius**2 * (sweep - math.sin(sweep))
-            turn = np.dot(np.cross(p[1] - p[0], p[2] - p[1]), normal)
-            total += bulge if turn > 0 else -bulge
+
+    def plane(points):
+        d = np.asarray(points, dtype=float).reshape(-1, 3) - origin
+        return np.column_stack((d @ ex, d @ ey))
+
+    a = plane([s.points[0] for s in segments])
+    b = plane([s.points[-1] for s in segments])
+    total = 0.5 * float(np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]))
+    arcs = [s.points for s in segments if s.kind == "arc"]
+    if arcs:
+        p0, p1, p2 = (plane([arc[k] for arc in arcs]) for k in range(3))
+        d0, d2 = p0 - p1, p2 - p1
+        turn = d0[:, 1] * d2[:, 0] - d0[:, 0] * d2[:, 1]  # twice the signed area p0 p1 p2
+        n0, n2 = np.linalg.norm(d0, axis=1), np.linalg.norm(d2, axis=1)
+        chord = np.linalg.norm(p2 - p0, axis=1)
+        radius = n0 * n2 * chord / np.maximum(2.0 * np.abs(turn), 1e-300)
+        inscribed = np.arccos(np.clip(np.sum(d0 * d2, axis=1) / (n0 * n2), -1.0, 1.0))
+        sweep = 2.0 * (math.pi - inscribed)
+        bulge = 0.5 * radius ** 2 * (sweep - np.sin(sweep))
+        total += float(np.sum(np.where(turn > 0, bulge, -bulge)))
     return total
 
 
@@ -115,14 +125,43 @@ def _checked(face, expected_area):
     return face
 
 
-def _planar_face(corners, frame, inner_wires, expected_area):
+def _on_plane(frame, counter_clockwise, wires):
+    """The face bounded by `wires` (outer first, openings opposite) on the frame's plane,
+    its normal the side the outer wire turns counter-clockwise about: given the plane, OCC
+    need not find it (a third of the time of Part.Face(wires) on the sample)."""
+    origin, ex, ey = frame
+    normal = np.cross(ex, ey) * (1.0 if counter_clockwise else -1.0)
+    return Part.Face(Part.Plane(_vector(origin), _vector(normal)), wires)
+
+
+def opening_face(wire, segments, frame):
+    """The face filling an opening (its outline `segments` as `wire`) on the plate's plane;
+    OCC finds the plane itself where that face's area is not the outline's."""
+    area = _signed_outline_area(segments, frame)
+    try:
+        face = _on_plane(frame, area > 0, wire)
+        if abs(face.Area - abs(area)) <= AREA_TOLERANCE * abs(area):
+            return face
+    except OCC_FAILURES:
+        pass
+    return Part.Face(wire)
+
+
+def _planar_face(corners, frame, inner_wires, expected_area, outer_sense=0.0):
     outer = _polygon_wire(corners)
     wires = [outer] + inner_wires
     face = None
-    try:
-        face = _checked(Part.Face(wires) if inner_wires else Part.Face(outer), expected_area)
-    except OCC_FAILURES:
-        face = None
+    if outer_sense:
+        try:
+            face = _checked(_on_plane(frame, outer_sense > 0, wires), expected_area)
+        except OCC_FAILURES:
+            face = None
+    if face is None:
+        try:
+            face = _checked(Part.Face(wires) if inner_wires else Part.Face(outer),
+                            expected_area)
+        except OCC_FAILURES:
+            face = None
     if face is None and inner_wires:
         # FaceMakerBullseye sorts and orients the wires itself: a second opinion.
         try:
@@ -178,7 +217,7 @@ def plate_face(dictionary, plate):
                 wire.reverse()
             inner_wires.append(wire)
         area = abs(outer_sense) - sum(core.opening_area(o, frame) for o in plate.openings)
-        face = _planar_face(corners, frame, inner_wires, area)
+        face = _planar_face(corners, frame, inner_wires, area, outer_sense)
     except (Part.OCCError, RuntimeError, ValueError, ZeroDivisionError) as exc:
         if isinstance(exc, DictionaryError):
             raise

@@ -168,20 +168,34 @@ def test_mapped_faces_agree_on_opposite_sides_and_keep_the_aspect(small_sample, 
     assert len(result.quads) > 0
 
 
-def test_each_face_keeps_the_better_recombination(small_sample):
-    """The default (first Blossom, faces with bad elements again with simple recombination)
-    is nowhere worse than Blossom alone, face by face as the score counts them."""
+def test_each_face_keeps_the_better_recombination(small_sample, monkeypatch):
+    """Every face meshed more than once (Blossom first, then simple recombination where the
+    first had bad elements) keeps the mesh with the lowest score. Checked on the meshes each
+    face got in this run: two runs cannot be compared face by face, Gmsh's ties fall by memory
+    order, which the other recombination's meshing moves."""
     dictionary, refined = small_sample
-    both, info = mesh(refined)
-    blossom, _ = mesh(refined, recombination_fallback=False)
-    assert info["parts"]["tried"] > 0
-    bad_both = np.count_nonzero(~quality.element_quality(both).conforming)
-    bad_blossom = np.count_nonzero(~quality.element_quality(blossom).conforming)
-    tris_both, tris_blossom = len(both.triangles), len(blossom.triangles)
-    assert bad_both + 0.3 * tris_both <= bad_blossom + 0.3 * tris_blossom
-    if info["parts"]["kept"]:
-        assert bad_both + 0.3 * tris_both < bad_blossom + 0.3 * tris_blossom
-    assert_conforming(both, dictionary, refined)
+    made, real_snapshot, real_part = {}, mesher._snapshot, mesher.mesh_part
+    kept = []
+
+    def snapshot(s):
+        shot = real_snapshot(s)
+        made.setdefault(s, []).append(shot)
+        return shot
+
+    def part(part_surfaces, model, shown, mapped, known, *args):
+        done, tried, n_kept = real_part(part_surfaces, model, shown, mapped, known, *args)
+        for s in part_surfaces:
+            scores = [mesher.surface_score(shot, known) for shot in made.get(s, [])]
+            assert mesher.surface_score(done[s], known) == min(scores), s
+            kept.append(n_kept)
+        return done, tried, n_kept
+
+    monkeypatch.setattr(mesher, "_snapshot", snapshot)
+    monkeypatch.setattr(mesher, "mesh_part", part)
+    result, info = mesh(refined, processes=1)
+    assert info["parts"]["tried"] > 0 and sum(kept) > 0
+    assert max(len(shots) for shots in made.values()) >= 2
+    assert_conforming(result, dictionary, refined)
 
 
 def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
