@@ -39,8 +39,12 @@ def serve(stdin=None, stdout=None):
     stream: the process's own stdout is pointed at its stderr."""
     import traceback
 
+    import gmsh
+
     from . import quality  # noqa: F401 - imported before the job: the per-face scores need it
     from .mesher import mesh_structure
+
+    gmsh.initialize(readConfigFiles=False)  # while the caller still refines; kept to the end
 
     if stdout is None:
         stdout = os.fdopen(os.dup(1), "wb")

@@ -831,7 +831,22 @@ def mesh_structure(refined, options, progress=None):
     again at each factor times the sizes, every curve's count solved anew (the refinements are
     boundary-controlled), and the mesh kept is the one with the highest share of regular quads
     (xi) within REFINEMENT_XI_MARGIN points of the best, the fewest nodes among those; a mesh
-    failing a conformity check is never kept."""
+    failing a conformity check is never kept.
+
+    Gmsh is finalized afterwards when this call initialized it (its options would otherwise
+    stay set for whatever uses Gmsh next in this process); a session the caller opened is
+    only cleared, the mesher's options left in it."""
+    owned = not gmsh.isInitialized()
+    try:
+        return _mesh_structure(refined, options, progress)
+    finally:
+        if owned and gmsh.isInitialized():
+            gmsh.finalize()
+        elif gmsh.isInitialized():
+            gmsh.clear()
+
+
+def _mesh_structure(refined, options, progress):
     say = progress or (lambda fraction, message: None)
     info = {"algorithm": options.algorithm, "recombination": options.recombination,
             "transfinite": options.transfinite, "smoothing": options.smoothing,
@@ -871,7 +886,6 @@ def mesh_structure(refined, options, progress=None):
     info["time_generate"] = time.perf_counter() - t_mesh
     say(0.85, "meshed in {:.2f} s".format(info["time_generate"]))
     info["time_total"] = time.perf_counter() - t0
-    gmsh.clear()
     return mesh, info
 
 

@@ -169,7 +169,7 @@ def test_grouped_fuse_equals_global_on_a_synthetic_grid():
 
 def test_grouped_fuse_equals_global_on_the_sample():
     inputs, tol, _ = fuse_inputs(sample_for_elements(3000))
-    expected, got = both(inputs, tol, group_size=60)
+    expected, got = both(inputs, tol, group_size=40)
     assert_same_fuse(inputs, expected, got, "sample")
 
 
