@@ -346,11 +346,14 @@ def _drop_lone_holes(out):
     owner = {pid: k for k, pid in enumerate(out.plate_ids)}
     owners = np.array([owner[pid] for pid in out.hole_plates])
     keep = np.zeros(len(out.holes), dtype=bool)
-    step = max(1, 2000000 // max(len(others), 1))
+    step = max(1, 8000000 // max(len(others), 1))
     for start in range(0, len(out.holes), step):
         part = slice(start, start + step)
-        touch = np.all((hole_lo[part, None, :] <= hi[None, :, :])
-                       & (hole_hi[part, None, :] >= lo[None, :, :]), axis=2)
+        touch = hole_lo[part, None, 0] <= hi[None, :, 0]
+        for axis in range(3):  # axis by axis: no (holes, others, 3) temporaries
+            if axis:
+                touch &= hole_lo[part, None, axis] <= hi[None, :, axis]
+            touch &= hole_hi[part, None, axis] >= lo[None, :, axis]
         touch[np.arange(len(touch)), owners[part]] = False
         keep[part] = touch.any(axis=1)
     out.holes_alone = int(np.count_nonzero(~keep))
@@ -474,8 +477,10 @@ def refine(dictionary, options=None, progress=None):
         for piece in pieces[first_hole + k]:
             in_opening.update(_key(f) for f in piece.Faces)
     result_faces = [f for f in result.Faces if _key(f) not in in_opening]
-    if in_opening:
-        result = _compound_without(result, in_opening)
+    # Always rebuilt, faces first: Gmsh then reads faces and edges in the order of
+    # result.Faces / result.Edges, and the mesher's match of its entities is the identity
+    # (the general fuse's own compound, read as it is, cost a 21k x 21k nearest match, 34 s).
+    result = _compound_without(result, in_opening)
     face_plates = []
     for f in result_faces:
         owners = face_owner.get(_key(f))

@@ -133,6 +133,23 @@ def test_web_with_two_openings_gets_virtual_stiffeners_that_are_not_rods():
     assert r.min_size == pytest.approx(100.0)
 
 
+def test_an_opening_is_fused_only_where_something_crosses_it():
+    """A lone opening stays out of the fuse (its plate has it cut); a rod across it brings
+    its face in, and the rod's piece inside the opening goes with that face."""
+    pts = {"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0),
+           "s1": (0, 500, 0), "s2": (2000, 500, 0), "t1": (0, 900, 0), "t2": (2000, 900, 0)}
+    hole = dm.ParametricOpening(1000, 500, 0, 300, 0, 150)
+    for rod, crossing in ((("t1", "t2"), False), (("s1", "s2"), True)):
+        d = make(pts, [dm.Plate("deck", ["a", "b", "c", "d"], thickness=10.0,
+                                openings=[hole])], [dm.Rod("L", rod)])
+        r = refine.refine(d, MeshOptions(web_strips=1))
+        assert r.report["openings_not_fused"] == (0 if crossing else 1)
+        assert r.report["opening_regions_removed"] == (2 if crossing else 0)
+        assert sum(r.face_areas) == pytest.approx(2000 * 1000 - hole.area(), rel=1e-6)
+        rod_length = sum(length for length, rid in zip(r.edge_lengths, r.edge_rod) if rid)
+        assert rod_length == pytest.approx(2000 - (600 if crossing else 0), rel=1e-6)
+
+
 def test_response_points_inside_a_plate_and_on_a_rod_become_vertices():
     pts = {"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0),
            "s1": (0, 500, 0), "s2": (2000, 500, 0), "p1": (0, 0, 1000), "p2": (0, 0, 2000)}
