@@ -80,24 +80,28 @@ class Model:
         s_xyz = np.array([occ.getCenterOfMass(2, s) for s in self.surfaces]).reshape(-1, 3)
         s_area = np.array([occ.getMass(2, s) for s in self.surfaces])
         self.area = dict(zip(self.surfaces.tolist(), s_area.tolist()))
-        c_xyz = np.array([occ.getCenterOfMass(1, c) for c in self.curves]).reshape(-1, 3)
-        self.length = {int(c): occ.getMass(1, c) for c in self.curves}
-        c_len = np.array([self.length[int(c)] for c in self.curves])
+        self.curve_ends = {}
+        self.curve_type = {}
+        for c in self.curves:
+            self.curve_ends[int(c)] = [t for _, t in gmsh.model.getBoundary(
+                [(1, int(c))], oriented=False, combined=False)]
+            self.curve_type[int(c)] = gmsh.model.getType(1, int(c))
+        c_perm, c_len = self._curves_in_order(refined)
+        if c_perm is None:
+            c_xyz = np.array([occ.getCenterOfMass(1, c) for c in self.curves]).reshape(-1, 3)
+            c_len = np.array([occ.getMass(1, c) for c in self.curves])
+            c_perm = _match(refined.edge_centroids, refined.edge_lengths, c_xyz, c_len,
+                            self.scale)
+        self.length = {int(c): float(v) for c, v in zip(self.curves, c_len)}
         s_perm = _match(refined.face_centroids, refined.face_areas, s_xyz, s_area, self.scale)
-        c_perm = _match(refined.edge_centroids, refined.edge_lengths, c_xyz, c_len, self.scale)
         self.surface_plate = {int(self.surfaces[s_perm[i]]): refined.face_plate[i]
                               for i in range(len(s_perm))}
         self.curve_rod = {int(self.curves[c_perm[i]]): refined.edge_rod[i]
                           for i in range(len(c_perm))}
         self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
                            for i in range(len(c_perm))}
-        self.curve_ends = {}
-        self.straight = {}
-        for c in self.curves:
-            ends = [t for _, t in gmsh.model.getBoundary([(1, int(c))], oriented=False,
-                                                         combined=False)]
-            self.curve_ends[int(c)] = ends
-            self.straight[int(c)] = self._is_straight(int(c), ends)
+        self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
+                         for c in self.curves}
         self.surface_curves = {}
         for s in self.surfaces:
             bnd = gmsh.model.getBoundary([(2, int(s))], oriented=True, combined=False)
@@ -107,10 +111,40 @@ class Model:
             self.embedded[int(s)] = [t for d, t in gmsh.model.mesh.getEmbedded(2, int(s))
                                      if d == 1]
 
+    def _curves_in_order(self, refined):
+        """(identity permutation, lengths) when Gmsh read the curves in the refined
+        structure's order, which it does for the compound the refinement writes, else (None,
+        None). Checked without integrating a curve (half the import at 130k): a line's end
+        vertices' midpoint lies within the fuzzy tolerance of its centroid and their distance
+        near its length (a fuzzy fuse leaves vertices up to that far off their edges' ends);
+        another curve's box holds its centroid."""
+        if len(self.curves) != len(refined.edge_centroids):
+            return None, None
+        reference = np.asarray(refined.edge_centroids, dtype=float).reshape(-1, 3)
+        lengths = np.asarray(refined.edge_lengths, dtype=float)
+        tol = 1e-6 * self.scale + 1e-9
+        curves = [int(c) for c in self.curves]
+        line = np.array([self.curve_type[c] == "Line" and len(self.curve_ends[c]) == 2
+                         for c in curves], dtype=bool)
+        ends = np.array([self.curve_ends[c] for c, is_line in zip(curves, line) if is_line],
+                        dtype=np.int64).reshape(-1, 2)
+        tags = np.array(sorted(self.points), dtype=np.int64)
+        xyz = np.array([self.points[t] for t in tags]).reshape(-1, 3)
+        a, b = xyz[np.searchsorted(tags, ends[:, 0])], xyz[np.searchsorted(tags, ends[:, 1])]
+        near = 2.0 * refined.tolerance + 10.0 * tol
+        if np.any(np.linalg.norm(0.5 * (a + b) - reference[line], axis=1) > near) or np.any(
+                np.abs(np.linalg.norm(b - a, axis=1) - lengths[line]) > 2.0 * near):
+            return None, None
+        for k in np.flatnonzero(~line):  # a curve's centroid lies in its box
+            box = np.array(gmsh.model.getBoundingBox(1, curves[k])).reshape(2, 3)
+            if np.any(reference[k] < box[0] - near) or np.any(reference[k] > box[1] + near):
+                return None, None
+        return np.arange(len(self.curves)), lengths
+
     def _is_straight(self, c, ends):
         """A line, or any curve as long as its chord (the degree-1 B-spline sides of a warped
         plate's ruled surface are straight too)."""
-        if gmsh.model.getType(1, c) == "Line":
+        if self.curve_type[c] == "Line":
             return True
         if len(ends) != 2:
             return False
