@@ -28,8 +28,11 @@ from .errors import MeshingError
 
 from .forked import die_with_parent
 
-_CODE = "from freecad_shipmesh.core import gmsh_process; gmsh_process.serve()"
 _PACKAGE_ROOT = str(pathlib.Path(__file__).resolve().parents[2])
+# The package's own root first: `python -c` puts the working directory before PYTHONPATH, and a
+# run started inside another checkout would mesh with that checkout's code.
+_CODE = ("import sys; sys.path.insert(0, {!r}); from freecad_shipmesh.core import gmsh_process; "
+         "gmsh_process.serve()".format(_PACKAGE_ROOT))
 
 
 def serve(stdin=None, stdout=None):

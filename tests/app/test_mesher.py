@@ -59,6 +59,20 @@ def test_the_same_mesh_on_every_run(small_sample, processes):
     assert_conforming(first, dictionary, refined)
 
 
+def test_the_gmsh_process_runs_this_checkouts_code_from_any_directory(small_sample, tmp_path,
+                                                                      monkeypatch):
+    """Started inside another checkout (here a decoy package in the working directory, which
+    `python -c` would put first on its path), the Gmsh process still imports this one."""
+    _, refined = small_sample
+    decoy = tmp_path / "freecad_shipmesh"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("raise ImportError('the decoy package was imported')\n")
+    monkeypatch.chdir(tmp_path)
+    result, info = isolated(refined)
+    assert info["process"] == "separate process"
+    assert len(result.quads) > 1000
+
+
 def test_parts_and_processes_give_meshes_of_the_same_quality(small_sample, monkeypatch):
     dictionary, refined = small_sample
     one, info_one = mesh(refined, processes=1)
