@@ -216,6 +216,9 @@ def _add_options(parser):
     g.add_argument("--web-size", default=defaults.web_size, choices=["auto", "strip", "coarse"],
                    help="webs split here meshed at the strip width or the maximum size along "
                    "their length (default %(default)s)")
+    g.add_argument("--opening-segments", type=int, default=defaults.opening_segments,
+                   help="at least this many segments around an opening (default %(default)s; "
+                   "fewer: coarser openings, more regular quads around them)")
     g.add_argument("--algorithm", default=defaults.algorithm,
                    choices=["frontal-quad", "frontal", "delaunay", "meshadapt", "quasi-quad",
                             "automatic"], help="Gmsh 2D algorithm (default %(default)s)")
@@ -268,7 +271,8 @@ VALUE_FLAGS = (("tolerance", "--tolerance"), ("min_size", "--min-size"),
                ("recombination", "--recombination"), ("time_limit", "--time-limit"),
                ("processes", "--processes"), ("smoothing", "--smoothing"),
                ("optimize", "--optimize"), ("degenerate_angle", "--degenerate-angle"),
-               ("degenerate_ratio", "--degenerate-ratio"))
+               ("degenerate_ratio", "--degenerate-ratio"),
+               ("opening_segments", "--opening-segments"))
 OFF_FLAGS = (("virtual_stiffeners", "--no-virtual-stiffeners"),
              ("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
              ("recombination_fallback", "--no-recombination-fallback"),
@@ -314,6 +318,8 @@ def options_from_args(args):
         raise DictionaryError("--refinement-sequence: size factors lie between 0.2 and 5")
     if args.processes < 1:
         raise DictionaryError("--processes: at least 1")
+    if args.opening_segments < 3:
+        raise DictionaryError("--opening-segments: at least 3")
     if args.time_limit is not None and args.time_limit <= 0:
         raise DictionaryError("--time-limit: a positive number of seconds")
     values = {field: getattr(args, _dest(flag)) for field, flag in VALUE_FLAGS}

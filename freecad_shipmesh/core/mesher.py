@@ -32,7 +32,6 @@ RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-ful
 MAPPED_ANGLE_TOLERANCE = 40.0  # degrees off 90 a mapped face's corner may be
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
-ARC_SEGMENTS = 8  # an opening gets at least this many segments around
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
 PART_ELEMENTS = 250  # estimated elements Gmsh meshes at once (see mesh_parts)
 
@@ -996,9 +995,10 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
 
     def target(c):
         """Webs split into strips here take the strip width (about square elements, 4 over
-        the height), the rest the coarse size, openings at least ARC_SEGMENTS segments."""
+        the height), the rest the coarse size, openings at least options.opening_segments
+        segments around."""
         if not model.straight[c]:
-            return min(fine, 2.0 * np.pi / ARC_SEGMENTS * model.radius(c))
+            return min(fine, 2.0 * np.pi / options.opening_segments * model.radius(c))
         return fine if c in web_curves and strip_sizing else coarse
 
     seg, mapped = solve_segments(model, dict(candidates), target,

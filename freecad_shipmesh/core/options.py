@@ -26,6 +26,10 @@ class MeshOptions:
     # it gives them as strips already (the reference files: there the element count is the
     # benchmark). Measured: sample lambda 73.6 -> 89.3 at 1.6x the elements; G1 97.3 -> 98.1
     # at 1.15x, G2 96.2 -> 96.9 at 1.6x, W1 95.0 -> 96.0 at 1.06x.
+    opening_segments: int = 8  # at least this many segments around an opening (per full
+    # circle of its arcs). Fewer: coarser openings, better quads around them; the sample at
+    # 32k: 6 gives lambda 95.1, xi 62.2, tau 1.2, 31,044 elements (a round opening is then a
+    # hexagon, 16 mm off a 240 mm circle) against 94.4, 54.2, 2.5, 34,217 with 8
     # Gmsh
     algorithm: str = "frontal-quad"  # frontal-quad | frontal | delaunay | meshadapt | quasi-quad
     recombination: str = "blossom"  # blossom | blossom-full-quad | simple | simple-full-quad | none

@@ -251,6 +251,20 @@ def test_faces_copied_many_times_are_also_meshed_with_other_algorithms(small_sam
     assert_conforming(explored, dictionary, refined)
 
 
+def test_opening_segments_set_the_nodes_around_openings(small_sample):
+    """More segments around the sample's openings: more curve edges, by at least a few per
+    opening (12 a circle's worth are finer than the sizing's, 6 are not)."""
+    dictionary, refined = small_sample
+    openings = sum(len(p.openings) for p in dictionary.plates.values())
+    counts = {}
+    for segments in (6, 12):
+        result, _ = mesh(refined, opening_segments=segments)
+        assert_conforming(result, dictionary, refined)
+        counts[segments] = len(result.curve_edges)
+    assert openings > 0
+    assert counts[12] >= counts[6] + 4 * openings
+
+
 def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_sample):
     dictionary, refined = small_sample
     result, info = mesh(refined, refinement_sequence=(0.8,))

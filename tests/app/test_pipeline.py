@@ -100,7 +100,8 @@ def test_help_lists_the_options(tmp_path):
     for option in ("--tolerance", "--min-size", "--algorithm", "--recombination",
                    "--no-transfinite", "--format", "--processes", "--refinement-sequence",
                    "--no-recombination-fallback", "--web-size", "--degenerate-ratio",
-                   "--align-junctions", "--no-align-nodes"):
+                   "--align-junctions", "--no-align-nodes", "--no-reuse-congruent",
+                   "--opening-segments"):
         assert option in done.stdout
 
 
@@ -108,6 +109,7 @@ def test_help_lists_the_options(tmp_path):
     (["--refinement-sequence", "0.9,x"], "--refinement-sequence"),
     (["--refinement-sequence", "0.01"], "between 0.2 and 5"),
     (["--processes", "0"], "--processes"),
+    (["--opening-segments", "2"], "--opening-segments"),
     (["--time-limit", "0"], "--time-limit")])
 def test_bad_options_exit_2_and_say_which(tmp_path, args, message):
     src = tmp_path / "panel.json"

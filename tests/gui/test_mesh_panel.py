@@ -243,7 +243,8 @@ def test_every_panel_option_reaches_the_worker_unchanged():
                          processes=1, refinement_sequence=(0.9, 0.8), transfinite=False,
                          align_nodes=False, recombination_fallback=False, time_limit=300.0,
                          reuse_congruent=False, virtual_stiffeners=False,
-                         align_junctions=True, render=False, formats=("msh", "bdf"))
+                         align_junctions=True, render=False, formats=("msh", "bdf"),
+                         opening_segments=6)
     default = MeshOptions()
     same = [f.name for f in dataclasses.fields(MeshOptions)
             if getattr(chosen, f.name) == getattr(default, f.name)]
