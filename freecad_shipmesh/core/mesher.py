@@ -369,29 +369,46 @@ def surface_score(snapshot, known):
     """Non-conforming elements plus 0.3 per triangle of one surface's mesh (lower is better):
     the indicators lambda and tau of DOMAIN.md, weighted towards lambda. `known` holds the
     sorted tags and coordinates of the 1D mesh, which the snapshot's elements also use."""
-    from . import quality
+    return surface_scores({0: snapshot}, known)[0]
 
+
+def _corner_points(snapshot, known):
+    """The corner coordinates (Q, 4, 3) and (T, 3, 3) of a snapshot's quads and triangles,
+    looking up only the nodes they use (not sorting the whole 1D mesh per surface)."""
     inner_tags, inner_xyz, quads, tris = snapshot
-    tags = np.unique(np.concatenate([quads.ravel(), tris.ravel()]))  # the nodes used, sorted
+    tags = np.unique(np.concatenate([quads.ravel(), tris.ravel()]))
     order = np.argsort(inner_tags)
     at = np.clip(np.searchsorted(inner_tags, tags, sorter=order), 0, max(len(order) - 1, 0))
     inner = order[at] if len(order) else np.zeros(len(tags), dtype=np.int64)
     is_inner = (inner_tags[inner] == tags) if len(order) else np.zeros(len(tags), dtype=bool)
     on_curve = np.clip(np.searchsorted(known[0], tags), 0, len(known[0]) - 1)
     xyz = np.where(is_inner[:, None], inner_xyz[inner] if len(order) else 0.0,
-                   known[1][on_curve])  # by node, without sorting the whole 1D mesh again
-    score = 0.0
-    for conn, metrics, limit in ((snapshot[2], quality.quad_metrics, 1.0 / 3.0),
-                                 (snapshot[3], quality.triangle_metrics, 0.2)):
-        if not len(conn):
+                   known[1][on_curve])
+    return xyz[np.searchsorted(tags, quads)], xyz[np.searchsorted(tags, tris)]
+
+
+def surface_scores(shots, known):
+    """{surface: surface_score} of several snapshots, their elements measured at once."""
+    from . import quality
+
+    surfaces = list(shots)
+    if not surfaces:
+        return {}
+    points = [_corner_points(shots[s], known) for s in surfaces]
+    score = np.zeros(len(surfaces))
+    for k, (metrics, limit, width, weight) in enumerate(((quality.quad_metrics, 1.0 / 3.0, 4,
+                                                          0.0),
+                                                         (quality.triangle_metrics, 0.2, 3,
+                                                          0.3))):
+        owner = np.concatenate([np.full(len(p[k]), i) for i, p in enumerate(points)])
+        if not len(owner):
             continue
-        angles, lengths, _, _ = metrics(xyz, np.searchsorted(tags, conn))
+        corners = np.concatenate([p[k] for p in points]).reshape(-1, 3)
+        angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
         ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
         good = np.all((angles >= 45.0) & (angles <= 135.0), axis=1) & (ratio >= limit)
-        score += float(np.count_nonzero(~good))
-        if conn.shape[1] == 3:
-            score += 0.3 * len(conn)
-    return score
+        score += np.bincount(owner, weights=(~good) + weight, minlength=len(surfaces))
+    return dict(zip(surfaces, score.tolist()))
 
 
 def _snapshot(s):
@@ -681,7 +698,7 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     Returns ({surface: snapshot}, surfaces meshed again, surfaces that kept another mesh)."""
     _generate_part(part, shown, first, optimize, model)
     done = {s: _snapshot(s) for s in part}
-    scores = {s: surface_score(done[s], known) for s in part if s not in mapped}
+    scores = surface_scores({s: done[s] for s in part if s not in mapped}, known)
     tried = kept = 0
     variants = [(None, other)] if other is not None else []
     for algorithm, recombination in variants + list(EXPLORED_VARIANTS):
@@ -698,11 +715,10 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
             for s in retry if algorithm is not None else ():
                 gmsh.model.mesh.setAlgorithm(2, s, int(gmsh.option.getNumber("Mesh.Algorithm")))
         tried += len(retry)
-        for s in retry:
-            again = _snapshot(s)
-            score = surface_score(again, known)
+        again = {s: _snapshot(s) for s in retry}
+        for s, score in surface_scores(again, known).items():
             if score < scores[s]:
-                done[s], scores[s] = again, score
+                done[s], scores[s] = again[s], score
                 kept += 1
         gmsh.model.mesh.clear([(2, s) for s in retry])
     gmsh.model.mesh.clear([(2, s) for s in part])
@@ -796,7 +812,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     copies = 0
     for group in groups:
         meshed = group[:CONGRUENT_CANDIDATES]
-        best = min(meshed, key=lambda m: surface_score(snapshots[m.face], known))
+        scores = surface_scores({m.face: snapshots[m.face] for m in meshed}, known)
+        best = min(meshed, key=lambda m: scores[m.face])
         for member in group:
             if member is not best:
                 snapshots[member.face] = congruent.Copy(best, member).snapshot(
