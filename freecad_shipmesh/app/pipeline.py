@@ -170,7 +170,7 @@ def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
     report_mod.write_report_html(os.path.join(outdir, "report.html"), mesh, result["elements"],
                                  options=options, timings=timings, summary=result["summary"],
                                  checks=result["checks"], source=input_path,
-                                 render=options.render)
+                                 render=options.render, extra=extra)
     timings["report"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - progress.t0
     timings["cpu_main"] = time.process_time()  # this process, from its start

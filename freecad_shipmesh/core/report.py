@@ -655,15 +655,46 @@ def _plate_table(plates):
     return "<table>{}</table>{}".format("".join(rows), note)
 
 
+def _how_meshed(refinement, mesher):
+    """(label, html) rows saying how the mesh was made, from report.json's refinement and
+    mesher entries: what a user checks before trusting (or idealising) it."""
+    r, m = refinement or {}, mesher or {}
+    parts = m.get("parts") or {}
+    rows = []
+
+    def add(label, text, *keys):
+        values = [parts[k] if k in parts else r.get(k, m.get(k)) for k in keys]
+        values = [len(v) if isinstance(v, (list, tuple)) else v for v in values]
+        if all(v is not None for v in values):
+            rows.append((label, _e(text.format(*values))))
+
+    add("refined", "{} faces, {} edges; {} overlaps, {} repairs", "faces", "edges",
+        "overlaps", "repairs")
+    add("webs", "{} split in strips, {} strip lines, {} virtual stiffeners", "webs_split",
+        "strip_lines", "virtual_stiffeners")
+    add("element sizes", "{:g} to {:g} mm", "min_size", "max_size")
+    add("Gmsh", "{} with {} recombination, {} smoothing passes ({})", "algorithm",
+        "recombination", "smoothing", "process")
+    add("mapped faces", "{} of {} faces (nodes aligned for {}, {} of them then left free: too "
+        "sheared)", "mapped_faces", "surfaces", "aligned_faces", "sheared_faces")
+    add("meshed in parts", "{} parts on {} processes; {} faces meshed again, {} kept that mesh",
+        "parts", "processes", "tried", "kept")
+    add("congruent faces", "{} classes: {} faces took a moved copy of their class's best "
+        "mesh, {} of them never meshed", "congruent_classes", "congruent_copies",
+        "congruent_not_meshed")
+    return rows
+
+
 def write_report_html(path, mesh, quality, options=None, timings=None, summary=None, checks=None,
-                      title=None, source=None, reference=None, render=None):
+                      title=None, source=None, reference=None, render=None, extra=None):
     """Write report.html: indicators beside the targets, checks, mesh view, histograms, defect
     and plate tables, options and timings, all in one file (the pictures inline SVG).
 
     ``quality`` is ``core.quality.element_quality(mesh)``; ``summary`` and ``checks`` are
     computed when not given. ``reference`` ("G1", "G2", "W1") highlights the matching targets;
     by default it is guessed from ``source`` (the input path). ``render`` (default
-    ``options.render``) switches the mesh view off. Returns the path."""
+    ``options.render``) switches the mesh view off; ``extra`` (report.json's refinement and
+    mesher entries) adds how the mesh was made. Returns the path."""
     options = options if options is not None else MeshOptions()
     opts = options if isinstance(options, MeshOptions) else None
     if summary is None:
@@ -711,6 +742,11 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
 
     parts.append("<h2>Plates</h2>")
     parts.append(_plate_table(summary.get("plates", {})))
+
+    how = _how_meshed((extra or {}).get("refinement"), (extra or {}).get("mesher"))
+    if how:
+        parts.append("<h2>How it was meshed</h2>")
+        parts.append(_key_value_table(how))
 
     parts.append("<h2>Options</h2>")
     parts.append(_key_value_table([(k, _e(json.dumps(v)))
