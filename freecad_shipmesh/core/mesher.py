@@ -711,6 +711,9 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
             gmsh.model.mesh.setAlgorithm(2, s, ALGORITHMS[algorithm])
         try:
             _generate_part(retry, shown, recombination, optimize, model)
+        except MeshingError:  # a second opinion that fails leaves the first mesh standing
+            gmsh.model.mesh.clear([(2, s) for s in retry])
+            continue
         finally:
             for s in retry if algorithm is not None else ():
                 gmsh.model.mesh.setAlgorithm(2, s, int(gmsh.option.getNumber("Mesh.Algorithm")))

@@ -212,6 +212,24 @@ def test_each_face_keeps_the_better_recombination(small_sample, monkeypatch):
     assert_conforming(result, dictionary, refined)
 
 
+def test_a_second_opinion_that_fails_leaves_the_first_mesh(small_sample, monkeypatch):
+    """Gmsh failing on the other recombination (or an explored algorithm) is no failure of the
+    run: those faces keep the mesh they had."""
+    dictionary, refined = small_sample
+    real = mesher._generate_part
+
+    def failing(surfaces, shown, recombination, optimize, model):
+        if recombination == 0:  # the simple recombination of the second pass
+            raise mesher.MeshingError("Gmsh failed on surface {}".format(surfaces[0]))
+        return real(surfaces, shown, recombination, optimize, model)
+
+    monkeypatch.setattr(mesher, "_generate_part", failing)
+    result, info = mesh(refined, processes=1)
+    assert info["parts"]["tried"] == 0 and info["parts"]["kept"] == 0
+    assert_conforming(result, dictionary, refined)
+    assert len(result.quads) > 1000
+
+
 def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
     """The sample's web bands repeat: most are not meshed but copied, the copies join their
     neighbours' nodes (the conformity checks), and the mesh is no worse than meshing each."""
