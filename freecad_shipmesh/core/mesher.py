@@ -158,9 +158,8 @@ class Model:
 
     def mapped_face(self, s):
         """(corner point tags, 4 sides as lists of curve tags) when face s can be a mapped grid."""
-        loops = gmsh.model.occ.getCurveLoops(s)[1]
-        signed = self.surface_curves[s]
-        if len(loops) != 1 or len(signed) < 4 or self.embedded[s]:
+        signed = self.surface_curves[s]  # in loop order: a face with a hole fails the chain
+        if len(signed) < 4 or self.embedded[s]:  # test below (its loops do not join)
             return None
         if any(not self.straight.get(abs(c), False) for c in signed):
             return None
