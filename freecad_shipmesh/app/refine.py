@@ -31,6 +31,9 @@ ALIGN_GAP_FRACTION = 0.3  # T-junctions closer than this many min sizes count as
 ALIGN_ANGLE_TOLERANCE = 25.0  # degrees off 90 a face's corner may be to be aligned
 MAX_ALIGN_ROUNDS = 4
 FACES_APART_FROM = 500  # plates: from this many the plate faces are built by a forked copy
+FORKED_FACE_SHARE = 0.75  # of the plate faces' cost (1 + 2 per opening) the copy takes: this
+# process splits the webs meanwhile (130k sample, 3 runs each: the copy building all faces
+# 3.9-4.0 s, three quarters 3.0-3.2 s, 0.7 of them 2.9-3.2 s)
 MEASURES_APART_FROM = 2000  # result faces: from this many a forked copy measures them
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 SURE_INSIDE = 1.0 - 1e-9  # of the tolerance: a distance this far inside it is no rounding
@@ -252,7 +255,6 @@ class FuseInputs:
         self.lines = []  # (web plate id or None, role, edge)
         self.replaced = set()
         self.holes = []  # (name, face)
-        self.hole_plates = []  # index in faces of the plate each hole is cut from
         self.holes_alone = 0  # opening faces left out: nothing but their plate comes near
         self.rod_ids = []
         self.rods = []
@@ -283,32 +285,35 @@ class FuseInputs:
 def fuse_inputs(dictionary, options=None, say=None, workers=None):
     """FuseInputs of a dictionary: plate faces (less the strips a split web replaces), the
     webs' strip lines and virtual stiffeners, rods, response points and opening faces.
-    From FACES_APART_FROM plates on, a forked copy of this process builds the plate faces
-    while this one splits the webs and builds the opening faces (workers: processes, None:
-    fuse.default_workers()); the faces then come through BREP text however they were built,
-    so the inputs do not depend on that."""
+    From FACES_APART_FROM plates on, a forked copy of this process builds the faces of the
+    first plates (FORKED_FACE_SHARE of their estimated cost) while this one splits the webs and
+    builds the others' (workers: processes, None: fuse.default_workers()); the copy's faces
+    come through BREP text whichever process built them, so the inputs do not depend on that."""
     options = options or MeshOptions()
     tol = dictionary.tolerance if options.tolerance is None else options.tolerance
     say = say or (lambda fraction, message: None)
     out = FuseInputs(tol)
     out.plate_ids = list(dictionary.plates)
     apart = len(out.plate_ids) >= FACES_APART_FROM
-    if not apart:
-        out.faces = [shapes.plate_face(dictionary, dictionary.plates[pid])
-                     for pid in out.plate_ids]
+    cost = np.cumsum([1 + 2 * len(dictionary.plates[pid].openings) for pid in out.plate_ids])
+    first = int(np.searchsorted(cost, FORKED_FACE_SHARE * cost[-1])) if apart else 0
+    here_ids = out.plate_ids[first:]
 
     def build(task):
-        """Task 1: the plate faces as BREP text; task 0: web splits and opening faces."""
+        """Task 1: the first plates' faces as BREP text; task 0: the web splits and the
+        other plates' faces."""
         if task == 1:
-            return _faces_as_brep(dictionary, out.plate_ids) if apart else None
+            return _faces_as_brep(dictionary, out.plate_ids[:first]) if first else None
         _split_webs(dictionary, options, out)
-        _opening_faces(dictionary, out)
-        return None
+        return [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in here_ids]
 
     workers = fuse.default_workers() if workers is None else workers
     done, _ = forked.run_tasks(build, [0, 1], workers if apart else 1, shares=[[0], [1]])
-    if apart:
-        out.faces, out.face_areas = _faces_from_brep(*done[1])
+    out.faces = done[0]
+    if first:
+        faces, areas = _faces_from_brep(*done[1])
+        out.faces = faces + out.faces
+        out.face_areas = areas + [f.Area for f in done[0]]
     say(0.15, "{} plate faces built".format(len(out.faces)))
     for pid, face in zip(out.plate_ids, out.faces):
         split = out.webs.get(pid)
@@ -328,37 +333,8 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
     out.rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in out.rod_ids]
     out.point_ids = list(dictionary.response_points)
     out.vertices = [Part.Vertex(_vec(dictionary.response_points[p])) for p in out.point_ids]
-    _drop_lone_holes(out)
+    _opening_faces(dictionary, out)
     return out
-
-
-def _drop_lone_holes(out):
-    """Leave out of the fuse the opening faces nothing but their own plate comes near: the
-    plate face has the opening cut already, an opening face is there to split whatever else
-    crosses the opening (then dropped with it). On the sample at 130k elements that is every
-    one of its 1,596 openings, a quarter of the fuse's inputs."""
-    if not out.holes:
-        return
-    margin = 2.0 * out.tolerance
-    others = out.faces + [e for _, _, e in out.lines] + out.rods + out.vertices
-    lo, hi = fuse.boxes(others, margin)
-    hole_lo, hole_hi = fuse.boxes([f for _, f in out.holes], margin)
-    owner = {pid: k for k, pid in enumerate(out.plate_ids)}
-    owners = np.array([owner[pid] for pid in out.hole_plates])
-    keep = np.zeros(len(out.holes), dtype=bool)
-    step = max(1, 8000000 // max(len(others), 1))
-    for start in range(0, len(out.holes), step):
-        part = slice(start, start + step)
-        touch = hole_lo[part, None, 0] <= hi[None, :, 0]
-        for axis in range(3):  # axis by axis: no (holes, others, 3) temporaries
-            if axis:
-                touch &= hole_lo[part, None, axis] <= hi[None, :, axis]
-            touch &= hole_hi[part, None, axis] >= lo[None, :, axis]
-        touch[np.arange(len(touch)), owners[part]] = False
-        keep[part] = touch.any(axis=1)
-    out.holes_alone = int(np.count_nonzero(~keep))
-    out.holes = [h for h, k in zip(out.holes, keep) if k]
-    out.hole_plates = [p for p, k in zip(out.hole_plates, keep) if k]
 
 
 def _split_webs(dictionary, options, out):
@@ -381,18 +357,51 @@ def _split_webs(dictionary, options, out):
 
 
 def _opening_faces(dictionary, out):
-    """out.holes: a face filling each opening of the plates that are kept."""
-    for pid in out.plate_ids:
-        if pid in out.replaced:
-            continue
+    """out.holes: a face filling each opening of the kept plates that something else than its
+    own plate comes near; out.holes_alone: how many openings needed none. The plate face has
+    the opening cut already: an opening face is there to split whatever else crosses the
+    opening (then dropped with it). On the sample at 130k elements no opening needs one:
+    1,596 faces (1-1.7 s) not built, a quarter of the fuse's inputs (fuse 9 -> 5 s) saved."""
+    from ..core.validation import _sample
+
+    openings = []
+    for k, pid in enumerate(out.plate_ids):
         plate = dictionary.plates[pid]
         frame = dictionary.plate_frame(plate)
         for j, opening in enumerate(plate.openings):
             segments = opening.segments(frame)
+            pts = np.vstack([np.asarray(s.points, dtype=float) if s.kind == "line"
+                             else _sample(s, 8) for s in segments])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            if any(s.kind != "line" for s in segments):  # 8 points an arc (at most a full
+                bulge = 0.08 * 0.5 * np.linalg.norm(hi - lo)  # circle): r (1 - cos(pi / 8))
+                lo, hi = lo - bulge, hi + bulge  # at most between two of them
+            openings.append((k, pid, j, segments, frame, lo, hi))
+    if not openings:
+        return
+    margin = 2.0 * out.tolerance
+    others = out.faces + [e for _, _, e in out.lines] + out.rods + out.vertices
+    lo, hi = fuse.boxes(others, margin)
+    hole_lo = np.array([o[5] for o in openings]) - margin
+    hole_hi = np.array([o[6] for o in openings]) + margin
+    owners = np.array([o[0] for o in openings])
+    keep = np.zeros(len(openings), dtype=bool)
+    step = max(1, 8000000 // max(len(others), 1))
+    for start in range(0, len(openings), step):
+        part = slice(start, start + step)
+        touch = hole_lo[part, None, 0] <= hi[None, :, 0]
+        for axis in range(3):  # axis by axis: no (openings, others, 3) temporaries
+            if axis:
+                touch &= hole_lo[part, None, axis] <= hi[None, :, axis]
+            touch &= hole_hi[part, None, axis] >= lo[None, :, axis]
+        touch[np.arange(len(touch)), owners[part]] = False
+        keep[part] = touch.any(axis=1)
+    out.holes_alone = int(np.count_nonzero(~keep))
+    for (_, pid, j, segments, frame, _, _), needed in zip(openings, keep):
+        if needed:
             wire = Part.Wire([shapes._segment_edge(seg) for seg in segments])
             out.holes.append(("{} opening {}".format(pid, j + 1),
                               shapes.opening_face(wire, segments, frame)))
-            out.hole_plates.append(pid)
 
 
 def _faces_as_brep(dictionary, plate_ids):
