@@ -308,7 +308,7 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
         return [shapes.plate_face(dictionary, dictionary.plates[pid]) for pid in here_ids]
 
     workers = fuse.default_workers() if workers is None else workers
-    done, _ = forked.run_tasks(build, [0, 1], workers if apart else 1, shares=[[0], [1]])
+    done, _ = forked.run_tasks(build, workers=workers if apart else 1, shares=[[0], [1]])
     out.faces = done[0]
     if first:
         faces, areas = _faces_from_brep(*done[1])
@@ -531,7 +531,7 @@ def refine(dictionary, options=None, progress=None):
                 [e.Length for e in result_edges])
 
     apart = len(result_faces) >= MEASURES_APART_FROM
-    done, _ = forked.run_tasks(finish, [0, 1], fuse.default_workers() if apart else 1,
+    done, _ = forked.run_tasks(finish, workers=fuse.default_workers() if apart else 1,
                                shares=[[0], [1]])
     found, brep, edge_centroids, edge_lengths = done[0]
     face_areas, face_centroids = done[1]

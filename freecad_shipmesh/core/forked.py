@@ -33,12 +33,12 @@ def default_workers(limit=2):
     return max(1, min(int(limit), cpus))
 
 
-def run_tasks(work, order, workers=None, on_done=None, shares=None):
+def run_tasks(work, order=(), workers=None, on_done=None, shares=None):
     """{task: work(task)} for every task in `order` (costliest first), on `workers` processes;
-    with `shares` (one list of tasks per process, this one's first) each process does its own
-    share in its order instead of claiming from the queue. `on_done(task, by)` is called here
-    as each result arrives (by: None for this process, else the copy's pid). Returns (results,
-    number of copies that failed to deliver everything)."""
+    or, given `shares` instead (one list of tasks per process, this one's first), each process
+    does its own share in its order instead of claiming from the queue. `on_done(task, by)` is
+    called here as each result arrives (by: None for this process, else the copy's pid).
+    Returns (results, number of copies that failed to deliver everything)."""
     order = list(order)
     workers = default_workers() if workers is None else max(1, int(workers))
     if shares is not None:

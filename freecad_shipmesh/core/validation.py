@@ -78,7 +78,7 @@ def _check_plates(dictionary, plates, bad_points):
         return _check_some(dictionary, plates, bad_points)
     half = int(np.searchsorted(weights, 0.5 * weights[-1])) + 1
     parts = [plates[:half], plates[half:]]
-    done, _ = forked.run_tasks(lambda k: _check_some(dictionary, parts[k], bad_points), [0, 1],
+    done, _ = forked.run_tasks(lambda k: _check_some(dictionary, parts[k], bad_points),
                                shares=[[0], [1]])
     return done[0][0] + done[1][0], done[0][1] + done[1][1]
 
