@@ -100,7 +100,8 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
     gmsh = gmsh or GmshProcess.start()
     try:
         t = time.perf_counter()
-        refined = refine.refine(dictionary, options, progress.stage("refine"))
+        refined = refine.refine(dictionary, options, progress.stage("refine"),
+                                on_brep=gmsh.preload)
         timings["refine"] = time.perf_counter() - t
         t = time.perf_counter()
         mesh, info = gmsh.mesh(refined, options, progress.stage("mesh"))

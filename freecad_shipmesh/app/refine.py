@@ -444,8 +444,10 @@ def fuse_all(inputs, options, min_size, say=None):
             "rectangular faces".format(align_rounds, len(new)))
 
 
-def refine(dictionary, options=None, progress=None):
-    """Fuse the structure and return a RefinedStructure (BREP plus provenance tables)."""
+def refine(dictionary, options=None, progress=None, on_brep=None):
+    """Fuse the structure and return a RefinedStructure (BREP plus provenance tables).
+    ``on_brep(text)`` is handed the refined BREP as soon as it is final, before the provenance
+    tables and repairs are worked out (the mesher's process reads it meanwhile)."""
     options = options or MeshOptions()
     say = progress or (lambda fraction, message: None)
     t0 = time.perf_counter()
@@ -490,6 +492,10 @@ def refine(dictionary, options=None, progress=None):
     # result.Faces / result.Edges, and the mesher's match of its entities is the identity
     # (the general fuse's own compound, read as it is, cost a 21k x 21k nearest match, 34 s).
     result = _compound_without(result, in_opening)
+    brep = None
+    if on_brep is not None:
+        brep = result.exportBrepToString()
+        on_brep(brep)
     face_plates = []
     for f in result_faces:
         owners = face_owner.get(_key(f))
@@ -527,8 +533,8 @@ def refine(dictionary, options=None, progress=None):
         if task == 1:
             return [f.Area for f in result_faces], [tuple(f.CenterOfMass) for f in result_faces]
         return (repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes),
-                result.exportBrepToString(), [tuple(e.CenterOfMass) for e in result_edges],
-                [e.Length for e in result_edges])
+                brep if brep is not None else result.exportBrepToString(),
+                [tuple(e.CenterOfMass) for e in result_edges], [e.Length for e in result_edges])
 
     apart = len(result_faces) >= MEASURES_APART_FROM
     done, _ = forked.run_tasks(finish, workers=fuse.default_workers() if apart else 1,

@@ -46,6 +46,7 @@ def serve(stdin=None, stdout=None):
 
     from . import quality  # noqa: F401 - imported before the job: the per-face scores need it
     from .mesher import mesh_structure
+    from .mesher import preload
 
     gmsh.initialize(readConfigFiles=False)  # while the caller still refines; kept to the end
 
@@ -54,8 +55,14 @@ def serve(stdin=None, stdout=None):
         os.dup2(2, 1)
         sys.stdout = sys.stderr
     stdin = stdin if stdin is not None else sys.stdin.buffer
+    preloaded = None
     try:
-        refined, options = pickle.load(stdin)
+        job = pickle.load(stdin)
+        if job[0] == "brep":  # the refined BREP ahead of the rest: read it meanwhile
+            preloaded = job[1]
+            preload(preloaded)
+            job = pickle.load(stdin)
+        refined, options = job
     except EOFError:  # the caller ended before it had a structure to mesh
         return
 
@@ -64,7 +71,7 @@ def serve(stdin=None, stdout=None):
         stdout.flush()
 
     try:
-        mesh, info = mesh_structure(refined, options, progress)
+        mesh, info = mesh_structure(refined, options, progress, preloaded=preloaded)
         result = ("mesh", mesh, info)
     except MeshingError as exc:
         result = ("meshing error", str(exc))
@@ -98,6 +105,7 @@ class GmshProcess:
         self.process = process
         self.mode = mode or "separate process"
         self._stderr = stderr
+        self._preloaded = False
 
     @classmethod
     def start(cls):
@@ -146,14 +154,25 @@ class GmshProcess:
         text = self._stderr.read().decode("utf-8", "replace").strip()
         return text[-1500:]
 
-    def _send(self, job):
+    def _send(self, job, last=True):
         """Write the job; a process already gone is found out when reading."""
         with _no_sigpipe():
             try:
                 pickle.dump(job, self.process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-                self.process.stdin.close()
+                self.process.stdin.flush()
+                if last:
+                    self.process.stdin.close()
             except OSError:
                 pass
+
+    def preload(self, brep):
+        """Hand the refined BREP over before the rest of the refinement is done: the process
+        reads it into Gmsh meanwhile (the 130k sample: ~1.4 s of import off the critical
+        path). mesh() then sends the structure; a BREP that is not the structure's is read
+        again. Nothing is done without a separate process."""
+        if self.process is not None and not self._preloaded:
+            self._preloaded = True
+            self._send(("brep", brep), last=False)
 
     def mesh(self, refined, options, progress=None):
         """(ShellMesh, info) of the refined structure, meshed in the process; MeshingError

@@ -659,21 +659,22 @@ def _elements(dim, tag, kind):
     return np.zeros(0, dtype=np.int64), np.zeros((0, width), dtype=np.int64)
 
 
-def mesh_structure(refined, options, progress=None):
+def mesh_structure(refined, options, progress=None, preloaded=None):
     """Mesh the refined structure; returns (ShellMesh, info dict with the choices and timings).
 
     With ``options.refinement_sequence`` (size factors, e.g. (0.9, 0.8)) the structure is meshed
     again at each factor times the sizes, every curve's count solved anew (the refinements are
     boundary-controlled), and the mesh kept is the one with the highest share of regular quads
     (xi) within REFINEMENT_XI_MARGIN points of the best, the fewest nodes among those; a mesh
-    failing a conformity check is never kept.
+    failing a conformity check is never kept. ``preloaded``: the BREP text preload() read into
+    the current Gmsh model; used instead of reading refined.brep again when it is the same.
 
     Gmsh is finalized afterwards when this call initialized it (its options would otherwise
     stay set for whatever uses Gmsh next in this process); a session the caller opened is
     only cleared, the mesher's options left in it."""
     owned = not gmsh.isInitialized()
     try:
-        return _mesh_structure(refined, options, progress)
+        return _mesh_structure(refined, options, progress, preloaded)
     finally:
         if owned and gmsh.isInitialized():
             gmsh.finalize()
@@ -681,7 +682,7 @@ def mesh_structure(refined, options, progress=None):
             gmsh.clear()
 
 
-def _mesh_structure(refined, options, progress):
+def _mesh_structure(refined, options, progress, preloaded):
     say = progress or (lambda fraction, message: None)
     info = {"algorithm": options.algorithm, "recombination": options.recombination,
             "transfinite": options.transfinite, "smoothing": options.smoothing,
@@ -694,7 +695,8 @@ def _mesh_structure(refined, options, progress):
     for k, factor in enumerate(factors):
         span = (0.2 + 0.65 * k / len(factors), 0.2 + 0.65 * (k + 1) / len(factors))
         t_import = time.perf_counter()
-        model = _import(refined)  # afresh for each factor: Gmsh cannot unset a mapped face
+        ready = k == 0 and preloaded is not None and preloaded == refined.brep
+        model = _import(refined, ready)  # afresh per factor: Gmsh cannot unset a mapped face
         held = embed_response_points(model, refined)
         candidates = {}
         if options.transfinite:
@@ -706,6 +708,7 @@ def _mesh_structure(refined, options, progress):
                     candidates[int(s)] = face
         if t_mesh is None:
             info["time_import"] = time.perf_counter() - t_import
+            info["brep_preloaded"] = ready
             say(0.1, "Gmsh read {} surfaces, {} curves".format(len(model.surfaces),
                                                                 len(model.curves)))
             t_mesh = time.perf_counter()
@@ -761,8 +764,9 @@ def _check_choices(options):
     return recombination
 
 
-def _import(refined):
-    """A fresh Gmsh model of the refined BREP (OCC's own healing off: the refinement did it)."""
+def preload(brep):
+    """Read a refined BREP into a fresh Gmsh model ahead of its structure (see
+    mesh_structure's ``preloaded``)."""
     if not gmsh.isInitialized():
         gmsh.initialize(readConfigFiles=False)
     gmsh.option.setNumber("General.Terminal", 0)
@@ -771,13 +775,20 @@ def _import(refined):
     with tempfile.TemporaryDirectory(prefix="shipmesh-") as tmp:
         path = os.path.join(tmp, "refined.brep")
         with open(path, "w", encoding="utf-8") as handle:
-            handle.write(refined.brep)
+            handle.write(brep)
         gmsh.option.setNumber("Geometry.OCCFixDegenerated", 0)
         gmsh.option.setNumber("Geometry.OCCFixSmallEdges", 0)
         gmsh.option.setNumber("Geometry.OCCFixSmallFaces", 0)
         gmsh.option.setNumber("Geometry.OCCSewFaces", 0)
         gmsh.model.occ.importShapes(path, highestDimOnly=False)
         gmsh.model.occ.synchronize()
+
+
+def _import(refined, ready=False):
+    """The Gmsh model of the refined BREP (OCC's own healing off: the refinement did it):
+    read afresh, or as preload() read it when ``ready``."""
+    if not ready:
+        preload(refined.brep)
     return Model(refined)
 
 

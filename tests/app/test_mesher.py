@@ -73,6 +73,24 @@ def test_the_gmsh_process_runs_this_checkouts_code_from_any_directory(small_samp
     assert len(result.quads) > 1000
 
 
+def test_a_brep_handed_over_early_is_used_and_a_wrong_one_read_again(small_sample):
+    """preload() gives the Gmsh process the BREP while the refinement finishes; meshing then
+    reads it only once. A BREP that is not the structure's is not used."""
+    dictionary, refined = small_sample
+    plain, plain_info = isolated(refined)
+    early = gmsh_process.GmshProcess.start()
+    early.preload(refined.brep)
+    ahead, ahead_info = early.mesh(refined, MeshOptions())
+    other = gmsh_process.GmshProcess.start()
+    other.preload(refined.brep.replace("\n", "\n", 1) + "\n")  # not the same text
+    again, again_info = other.mesh(refined, MeshOptions())
+    for result in (ahead, again):
+        assert_conforming(result, dictionary, refined)
+        assert abs(len(result.quads) - len(plain.quads)) <= 0.01 * len(plain.quads)
+    assert ahead_info["brep_preloaded"] and not again_info["brep_preloaded"]
+    assert not plain_info["brep_preloaded"]
+
+
 def test_parts_and_processes_give_meshes_of_the_same_quality(small_sample, monkeypatch):
     dictionary, refined = small_sample
     one, info_one = mesh(refined, processes=1)
