@@ -13,11 +13,13 @@ caller, which then reports it as a meshing failure.
 """
 
 import contextlib
+import dataclasses
 import os
 import pathlib
 import pickle
 import select
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -57,14 +59,16 @@ def serve(stdin=None, stdout=None):
     stdin = stdin if stdin is not None else sys.stdin.buffer
     preloaded = None
     try:
-        job = pickle.load(stdin)
+        job = _receive(stdin)
         if job[0] == "brep":  # the refined BREP ahead of the rest: read it meanwhile
             preloaded = job[1]
             preload(preloaded)
-            job = pickle.load(stdin)
+            job = _receive(stdin)
         refined, options = job
     except EOFError:  # the caller ended before it had a structure to mesh
         return
+    if refined.brep is None:  # sent once, ahead
+        refined = dataclasses.replace(refined, brep=preloaded)
 
     def progress(fraction, message):
         pickle.dump(("progress", fraction, message), stdout, protocol=pickle.HIGHEST_PROTOCOL)
@@ -81,6 +85,25 @@ def serve(stdin=None, stdout=None):
         result = ("error", traceback.format_exc())
     pickle.dump(result, stdout, protocol=pickle.HIGHEST_PROTOCOL)
     stdout.flush()
+
+
+def _receive(stream):
+    """One framed message (8-byte length, then the pickle), read whole into one buffer of its
+    size: how the bytes trickle in through the pipe must not change what this process
+    allocates before Gmsh meshes (Gmsh breaks ties by memory order; reading the pickle from
+    the pipe as it came made the same input give different meshes)."""
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError
+    size = struct.unpack("<Q", head)[0]
+    buffer = bytearray(size)
+    view, got = memoryview(buffer), 0
+    while got < size:
+        n = stream.readinto(view[got:])
+        if not n:
+            raise EOFError
+        got += n
+    return pickle.loads(buffer)
 
 
 @contextlib.contextmanager
@@ -105,7 +128,7 @@ class GmshProcess:
         self.process = process
         self.mode = mode or "separate process"
         self._stderr = stderr
-        self._preloaded = False
+        self._preloaded = None  # the BREP text handed over ahead, if any
 
     @classmethod
     def start(cls):
@@ -158,7 +181,9 @@ class GmshProcess:
         """Write the job; a process already gone is found out when reading."""
         with _no_sigpipe():
             try:
-                pickle.dump(job, self.process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                data = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+                self.process.stdin.write(struct.pack("<Q", len(data)))
+                self.process.stdin.write(data)
                 self.process.stdin.flush()
                 if last:
                     self.process.stdin.close()
@@ -170,8 +195,8 @@ class GmshProcess:
         reads it into Gmsh meanwhile (the 130k sample: ~1.4 s of import off the critical
         path). mesh() then sends the structure; a BREP that is not the structure's is read
         again. Nothing is done without a separate process."""
-        if self.process is not None and not self._preloaded:
-            self._preloaded = True
+        if self.process is not None and self._preloaded is None:
+            self._preloaded = brep
             self._send(("brep", brep), last=False)
 
     def mesh(self, refined, options, progress=None):
@@ -190,6 +215,8 @@ class GmshProcess:
         deadline = None if not limit else time.monotonic() + float(limit)
         last = "nothing yet"
         try:
+            if self._preloaded is not None and self._preloaded == refined.brep:
+                refined = dataclasses.replace(refined, brep=None)  # it went ahead: not twice
             self._send((refined, options))
             while True:
                 if deadline is not None:

@@ -79,9 +79,6 @@ class Model:
         lo, hi = np.array(gmsh.model.getBoundingBox(-1, -1)).reshape(2, 3)
         self.scale = float(np.max(hi - lo)) or 1.0
         occ = gmsh.model.occ
-        s_xyz = np.array([occ.getCenterOfMass(2, s) for s in self.surfaces]).reshape(-1, 3)
-        s_area = np.array([occ.getMass(2, s) for s in self.surfaces])
-        self.area = dict(zip(self.surfaces.tolist(), s_area.tolist()))
         self.curve_ends = {}
         self.curve_type = {}
         for c in self.curves:
@@ -95,7 +92,13 @@ class Model:
             c_perm = _match(refined.edge_centroids, refined.edge_lengths, c_xyz, c_len,
                             self.scale)
         self.length = {int(c): float(v) for c, v in zip(self.curves, c_len)}
-        s_perm = _match(refined.face_centroids, refined.face_areas, s_xyz, s_area, self.scale)
+        s_perm, s_area = self._surfaces_in_order(refined, c_perm)
+        if s_perm is None:
+            s_xyz = np.array([occ.getCenterOfMass(2, s) for s in self.surfaces]).reshape(-1, 3)
+            s_area = np.array([occ.getMass(2, s) for s in self.surfaces])
+            s_perm = _match(refined.face_centroids, refined.face_areas, s_xyz, s_area,
+                            self.scale)
+        self.area = dict(zip(self.surfaces.tolist(), np.asarray(s_area, dtype=float).tolist()))
         self.surface_plate = {int(self.surfaces[s_perm[i]]): refined.face_plate[i]
                               for i in range(len(s_perm))}
         self.curve_rod = {int(self.curves[c_perm[i]]): refined.edge_rod[i]
@@ -112,6 +115,21 @@ class Model:
         for s in self.surfaces:
             self.embedded[int(s)] = [t for d, t in gmsh.model.mesh.getEmbedded(2, int(s))
                                      if d == 1]
+
+    def _surfaces_in_order(self, refined, curve_order):
+        """(identity permutation, areas) when Gmsh read the surfaces in the refined
+        structure's order, else (None, None). Only tried when the curves came in order (both
+        orders are the compound's); checked without integrating a face: a face's centroid
+        lies in its box."""
+        if curve_order is None or len(self.surfaces) != len(refined.face_centroids):
+            return None, None
+        reference = np.asarray(refined.face_centroids, dtype=float).reshape(-1, 3)
+        near = 2.0 * refined.tolerance + 1e-5 * self.scale
+        for k, s in enumerate(int(s) for s in self.surfaces):
+            box = np.array(gmsh.model.getBoundingBox(2, s)).reshape(2, 3)
+            if np.any(reference[k] < box[0] - near) or np.any(reference[k] > box[1] + near):
+                return None, None
+        return np.arange(len(self.surfaces)), np.asarray(refined.face_areas, dtype=float)
 
     def _curves_in_order(self, refined):
         """(identity permutation, lengths) when Gmsh read the curves in the refined

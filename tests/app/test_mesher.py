@@ -41,18 +41,23 @@ def assert_conforming(mesh_, dictionary, refined):
     assert not failed, failed
 
 
-def isolated(refined, **options):
-    """Meshed in a fresh Gmsh process, as the headless run does."""
-    return gmsh_process.GmshProcess.start().mesh(refined, MeshOptions(**options))
+def isolated(refined, preload=False, **options):
+    """Meshed in a fresh Gmsh process, as the headless run does (which hands the BREP over
+    ahead: preload)."""
+    process = gmsh_process.GmshProcess.start()
+    if preload:
+        process.preload(refined.brep)
+    return process.mesh(refined, MeshOptions(**options))
 
 
-@pytest.mark.parametrize("processes", [1, 2])
-def test_the_same_mesh_on_every_run(small_sample, processes):
-    """In a fresh process the mesh is the same every time; in this one (FreeCAD's Booleans
-    ran here first) Gmsh's ties may fall differently: see core/gmsh_process.py."""
+@pytest.mark.parametrize("processes, preload", [(1, False), (2, False), (2, True)])
+def test_the_same_mesh_on_every_run(small_sample, processes, preload):
+    """In a fresh process the mesh is the same every time, the BREP handed over ahead or not
+    (however its bytes trickle through the pipe); in this one (FreeCAD's Booleans ran here
+    first) Gmsh's ties may fall differently: see core/gmsh_process.py."""
     dictionary, refined = small_sample
-    first, info = isolated(refined, processes=processes)
-    second, _ = isolated(refined, processes=processes)
+    first, info = isolated(refined, preload, processes=processes)
+    second, _ = isolated(refined, preload, processes=processes)
     assert info["process"] == "separate process"
     assert info["parts"]["processes"] == processes
     assert_same_mesh(first, second)
