@@ -128,10 +128,10 @@ def meshed(workbench, tmp_path_factory):
     progress_seen = []
     panel.form.progress.valueChanged.connect(progress_seen.append)
     headless = start_headless(source, str(workdir))
-    ticks = []  # a 50 ms timer: while the worker runs, the event loop must keep turning
+    ticks = []  # a 20 ms timer: while the worker runs, the event loop must keep turning
     timer = QtCore.QTimer()
     timer.timeout.connect(lambda: ticks.append((time.monotonic(), panel.is_running())))
-    timer.start(50)
+    timer.start(20)
     started = time.monotonic()
     outcome = run_to_end(panel)
     elapsed = time.monotonic() - started
