@@ -188,6 +188,27 @@ def partition(centres, group_size):
     return out
 
 
+def touching_boxes(lo, hi, other_lo, other_hi, skip=None):
+    """Mask of the boxes (lo, hi) that touch at least one of (other_lo, other_hi); box i does
+    not count other box skip[i] (its own plate, say). In chunks, axis by axis: no (boxes,
+    others, 3) temporaries."""
+    mask = np.zeros(len(lo), dtype=bool)
+    if len(other_lo) == 0:
+        return mask
+    step = max(1, 8000000 // len(other_lo))
+    for start in range(0, len(lo), step):
+        part = slice(start, start + step)
+        touch = lo[part, None, 0] <= other_hi[None, :, 0]
+        for axis in range(3):
+            if axis:
+                touch &= lo[part, None, axis] <= other_hi[None, :, axis]
+            touch &= hi[part, None, axis] >= other_lo[None, :, axis]
+        if skip is not None:
+            touch[np.arange(len(touch)), skip[part]] = False
+        mask[part] = touch.any(axis=1)
+    return mask
+
+
 def context_of(own, lo, hi, extra=0.0):
     """Indices of the inputs that are not in `own` and whose box touches one of own's boxes
     (those enlarged by `extra`)."""
@@ -197,14 +218,7 @@ def context_of(own, lo, hi, extra=0.0):
     near = np.setdiff1d(near, own, assume_unique=True)
     if len(near) == 0:
         return near
-    keep = np.zeros(len(near), dtype=bool)
-    step = max(1, 200000 // max(len(own), 1))
-    for start in range(0, len(near), step):
-        part = near[start:start + step]
-        touch = np.all((lo[part, None, :] <= hi_own[None, :, :])
-                       & (hi[part, None, :] >= lo_own[None, :, :]), axis=2)
-        keep[start:start + step] = touch.any(axis=1)
-    return near[keep]
+    return near[touching_boxes(lo[near], hi[near], lo_own, hi_own)]
 
 
 def grouped_fuse(shapes, tolerance, group_size, say, workers=None):
@@ -327,16 +341,7 @@ def _fuse_group(shapes, own, lo, hi, tolerance):
 
 def _touching(own, others, lo, hi, extra):
     """Mask of `own` whose box (enlarged by extra) touches one of the boxes of `others`."""
-    mask = np.zeros(len(own), dtype=bool)
-    if len(others) == 0:
-        return mask
-    step = max(1, 200000 // len(others))
-    for start in range(0, len(own), step):
-        part = own[start:start + step]
-        touch = np.all((lo[part, None, :] - extra <= hi[None, others, :])
-                       & (hi[part, None, :] + extra >= lo[None, others, :]), axis=2)
-        mask[start:start + step] = touch.any(axis=1)
-    return mask
+    return touching_boxes(lo[own] - extra, hi[own] + extra, lo[others], hi[others])
 
 
 def _glue(groups, tolerance):

@@ -382,20 +382,9 @@ def _opening_faces(dictionary, out):
     margin = 2.0 * out.tolerance
     others = out.faces + [e for _, _, e in out.lines] + out.rods + out.vertices
     lo, hi = fuse.boxes(others, margin)
-    hole_lo = np.array([o[5] for o in openings]) - margin
-    hole_hi = np.array([o[6] for o in openings]) + margin
-    owners = np.array([o[0] for o in openings])
-    keep = np.zeros(len(openings), dtype=bool)
-    step = max(1, 8000000 // max(len(others), 1))
-    for start in range(0, len(openings), step):
-        part = slice(start, start + step)
-        touch = hole_lo[part, None, 0] <= hi[None, :, 0]
-        for axis in range(3):  # axis by axis: no (openings, others, 3) temporaries
-            if axis:
-                touch &= hole_lo[part, None, axis] <= hi[None, :, axis]
-            touch &= hole_hi[part, None, axis] >= lo[None, :, axis]
-        touch[np.arange(len(touch)), owners[part]] = False
-        keep[part] = touch.any(axis=1)
+    keep = fuse.touching_boxes(np.array([o[5] for o in openings]) - margin,
+                               np.array([o[6] for o in openings]) + margin, lo, hi,
+                               skip=np.array([o[0] for o in openings]))
     out.holes_alone = int(np.count_nonzero(~keep))
     for (_, pid, j, segments, frame, _, _), needed in zip(openings, keep):
         if needed:

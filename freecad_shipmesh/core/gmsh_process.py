@@ -8,8 +8,9 @@ imported Gmsh and numpy, the mesh is the same on every run, whatever the number 
 parts it is meshed in (tests/app/test_mesher.py). The process also keeps a Gmsh crash out of the
 caller, which then reports it as a meshing failure.
 
-``GmshProcess.start()`` as early as possible (its imports overlap the caller's), then
-``mesh(refined, options, progress, process)``. One process meshes one structure.
+``GmshProcess.start()`` as early as possible (its imports overlap the caller's), optionally
+``preload(brep)`` as soon as the refined BREP exists, then ``mesh(refined, options,
+progress)``. One process meshes one structure.
 """
 
 import contextlib
@@ -38,7 +39,8 @@ _CODE = ("import sys; sys.path.insert(0, {!r}); from freecad_shipmesh.core impor
 
 
 def serve(stdin=None, stdout=None):
-    """The process's main loop (one job): read a pickled (refined, options), write pickled
+    """The process's main loop (one job): read framed messages (_receive), an optional
+    ("brep", text) read into Gmsh at once, then ("job", refined, options); write pickled
     ("progress", fraction, message) tuples as it goes and then ("mesh", mesh, info) or
     ("meshing error" | "value error" | "error", message). Nothing else may reach the result
     stream: the process's own stdout is pointed at its stderr."""
@@ -59,12 +61,12 @@ def serve(stdin=None, stdout=None):
     stdin = stdin if stdin is not None else sys.stdin.buffer
     preloaded = None
     try:
-        job = _receive(stdin)
-        if job[0] == "brep":  # the refined BREP ahead of the rest: read it meanwhile
-            preloaded = job[1]
+        message = _receive(stdin)
+        if message[0] == "brep":  # the refined BREP ahead of the rest: read it meanwhile
+            preloaded = message[1]
             preload(preloaded)
-            job = _receive(stdin)
-        refined, options = job
+            message = _receive(stdin)
+        _, refined, options = message
     except EOFError:  # the caller ended before it had a structure to mesh
         return
     if refined.brep is None:  # sent once, ahead
@@ -217,7 +219,7 @@ class GmshProcess:
         try:
             if self._preloaded is not None and self._preloaded == refined.brep:
                 refined = dataclasses.replace(refined, brep=None)  # it went ahead: not twice
-            self._send((refined, options))
+            self._send(("job", refined, options))
             while True:
                 if deadline is not None:
                     ready, _, _ = select.select([self.process.stdout], [], [],

@@ -67,6 +67,14 @@ def _match(reference_xyz, reference_size, xyz, size, scale):
     return perm
 
 
+def _in_boxes(dim, tags, points, near):
+    """True when each point lies in the bounding box (enlarged by `near`) of its entity."""
+    if not len(tags):
+        return True
+    box = np.array([gmsh.model.getBoundingBox(dim, t) for t in tags]).reshape(-1, 2, 3)
+    return bool(np.all((points >= box[:, 0] - near) & (points <= box[:, 1] + near)))
+
+
 class Model:
     """The imported BREP as seen by Gmsh, with the tables the sizing needs."""
 
@@ -125,10 +133,8 @@ class Model:
             return None, None
         reference = np.asarray(refined.face_centroids, dtype=float).reshape(-1, 3)
         near = 2.0 * refined.tolerance + 1e-5 * self.scale
-        for k, s in enumerate(int(s) for s in self.surfaces):
-            box = np.array(gmsh.model.getBoundingBox(2, s)).reshape(2, 3)
-            if np.any(reference[k] < box[0] - near) or np.any(reference[k] > box[1] + near):
-                return None, None
+        if not _in_boxes(2, [int(s) for s in self.surfaces], reference, near):
+            return None, None
         return np.arange(len(self.surfaces)), np.asarray(refined.face_areas, dtype=float)
 
     def _curves_in_order(self, refined):
@@ -155,10 +161,9 @@ class Model:
         if np.any(np.linalg.norm(0.5 * (a + b) - reference[line], axis=1) > near) or np.any(
                 np.abs(np.linalg.norm(b - a, axis=1) - lengths[line]) > 2.0 * near):
             return None, None
-        for k in np.flatnonzero(~line):  # a curve's centroid lies in its box
-            box = np.array(gmsh.model.getBoundingBox(1, curves[k])).reshape(2, 3)
-            if np.any(reference[k] < box[0] - near) or np.any(reference[k] > box[1] + near):
-                return None, None
+        others = np.flatnonzero(~line)  # a curve's centroid lies in its box
+        if not _in_boxes(1, [curves[k] for k in others], reference[others], near):
+            return None, None
         return np.arange(len(self.curves)), lengths
 
     def _is_straight(self, c, ends):
@@ -511,8 +516,7 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
         try:
             _generate_part(retry, shown, recombination, optimize, model)
         except MeshingError:  # a second opinion that fails leaves the first mesh standing
-            gmsh.model.mesh.clear([(2, s) for s in retry])
-            continue
+            continue  # (_generate_part cleared what it had meshed)
         finally:
             for s in retry if algorithm is not None else ():
                 gmsh.model.mesh.setAlgorithm(2, s, int(gmsh.option.getNumber("Mesh.Algorithm")))
