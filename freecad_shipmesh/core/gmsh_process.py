@@ -108,6 +108,29 @@ def _receive(stream):
     return pickle.loads(buffer)
 
 
+ADDR_NO_RANDOMIZE = 0x0040000  # Linux personality flag: the same addresses on every run
+
+
+def _prepare_child():
+    """In the child before it runs Python: die with the parent, and lay memory out at the
+    same addresses on every run (Linux: no address-space randomisation for this process).
+    Gmsh breaks ties by pointer order; with randomised addresses, pointers from different
+    regions (heap, mapped blocks) compare differently from run to run, and the same input
+    gave meshes a few nodes apart about one run in two."""
+    die_with_parent()
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        current = libc.personality(0xFFFFFFFF)
+        if current != -1:
+            libc.personality(current | ADDR_NO_RANDOMIZE)
+    except (OSError, AttributeError):
+        pass
+
+
 @contextlib.contextmanager
 def _no_sigpipe():
     """FreeCAD sets SIGPIPE back to its default (end the process): writing to a process that
@@ -149,7 +172,7 @@ class GmshProcess:
         try:
             process = subprocess.Popen([sys.executable, "-c", _CODE], stdin=subprocess.PIPE,
                                        stdout=subprocess.PIPE, stderr=stderr, env=env,
-                                       close_fds=True, preexec_fn=die_with_parent)
+                                       close_fds=True, preexec_fn=_prepare_child)
         except OSError as exc:
             stderr.close()
             return cls(mode="in-process (could not start a Gmsh process: {})".format(exc))
