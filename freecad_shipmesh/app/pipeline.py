@@ -228,6 +228,10 @@ def _add_options(parser):
                    help="triangle pairing into quads (default %(default)s)")
     g.add_argument("--no-transfinite", action="store_true",
                    help="no mapped meshing of rectangular faces")
+    g.add_argument("--no-loose-strip-ends", action="store_true",
+                   help="map a strip whose ends carry junctions of webs of another strip "
+                   "height whole (by default it is meshed free on matched, aligned long sides, "
+                   "one element across instead of two)")
     g.add_argument("--no-align-nodes", action="store_true",
                    help="keep curve nodes uniform (T-junctions then shear mapped faces)")
     g.add_argument("--no-recombination-fallback", action="store_true",
@@ -276,6 +280,7 @@ VALUE_FLAGS = (("tolerance", "--tolerance"), ("min_size", "--min-size"),
                ("opening_segments", "--opening-segments"))
 OFF_FLAGS = (("virtual_stiffeners", "--no-virtual-stiffeners"),
              ("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
+             ("loose_strip_ends", "--no-loose-strip-ends"),
              ("recombination_fallback", "--no-recombination-fallback"),
              ("reuse_congruent", "--no-reuse-congruent"), ("render", "--no-render"))
 ON_FLAGS = (("align_junctions", "--align-junctions"),)

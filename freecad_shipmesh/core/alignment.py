@@ -85,7 +85,7 @@ def _least_squares_alignment(u0, node, movable, total, off, length, forward, fix
     return np.clip(u, 0.0, 1.0)
 
 
-def align_nodes(model, mapped, seg):
+def align_nodes(model, mapped, seg, loose=()):
     """Move the inner nodes of the curves of mapped faces along their curves so that opposite
     sides of every mapped face place their nodes at the same fractions (a grid without shear):
     where a side is made of several curves (a T-junction: a stiffener or web ending on it), the
@@ -95,7 +95,8 @@ def align_nodes(model, mapped, seg):
     positions spread along chains of mapped faces as far as nothing else holds them. Curves of
     free faces keep uniform nodes; where a face comes out more sheared than with uniform nodes,
     or more than ALIGN_MAX_SKEW, its curves are held uniform too and the rest solved again.
-    Nodes keep their order and ALIGN_MIN_GAP of their spacing. Call after generate(1).
+    Nodes keep their order and ALIGN_MIN_GAP of their spacing. Faces in `loose` (meshed free
+    after, see mesher.loose_ended) align their sides 0 and 2 only. Call after generate(1).
     Returns the largest remaining shear (degrees) per mapped face."""
     curves = sorted({c for _, sides in mapped.values() for side in sides for c in side})
     if not curves:
@@ -130,7 +131,7 @@ def align_nodes(model, mapped, seg):
     skew_faces = []
     for s, (corners, sides) in mapped.items():
         slots = [side_slots(corners[k], sides[k]) for k in range(4)]
-        for a, b in ((0, 2), (1, 3)):
+        for a, b in ((0, 2),) if s in loose else ((0, 2), (1, 3)):
             sa, sb = slots[a], slots[b]
             if len(sa) != len(sb):
                 continue

@@ -246,19 +246,41 @@ def embed_response_points(model, refined):
     return held
 
 
-def solve_segments(model, mapped, target, max_skew=MAX_SKEW):
+def loose_ended(model, candidates, target):
+    """The candidates whose one pair of opposite sides is made of more curves than their
+    length asks for (junctions of webs of other strip heights meeting a strip's ends: a 112.5
+    mm end split at 100 mm needs 2 segments, and a mapped grid would carry them along the
+    whole strip, doubling its elements), with their sides turned so that pair is (1, 3). They
+    keep their long sides' counts matched and their nodes aligned, and are meshed free (the
+    free mesher makes the transition at the ends). Candidates over-constrained both ways stay
+    as they are."""
+    loose = {}
+    for s, (corners, sides) in candidates.items():
+        over = [len(side) > max(1, round(sum(model.length[c] for c in side)
+                                         / min(target(c) for c in side))) for side in sides]
+        if (over[0] or over[2]) == (over[1] or over[3]):
+            continue
+        if over[0] or over[2]:
+            corners, sides = corners[1:] + corners[:1], sides[1:] + sides[:1]
+        loose[s] = (corners, sides)
+    return loose
+
+
+def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=()):
     """Segments per curve: length / target, then raised until opposite sides of every mapped
     face have equal sums and no mapped element is more than MAX_ASPECT times longer than wide.
-    Faces whose constraints cannot be met within the iteration budget stop being mapped."""
+    Faces in `loose` (see loose_ended) only need their sides 0 and 2 equal. Faces whose
+    constraints cannot be met within the iteration budget stop being mapped."""
     length = model.length
     size = {int(c): target(int(c)) for c in model.curves}
     seg = {c: max(1, int(round(length[c] / size[c]))) for c in size}
     active = dict(mapped)
+    pairs = {s: ((0, 2),) if s in loose else ((0, 2), (1, 3)) for s in active}
     for _ in range(3):
         for _ in range(400):
             changed = False
-            for _, sides in active.values():
-                for a, b in ((0, 2), (1, 3)):
+            for s, (_, sides) in active.items():
+                for a, b in pairs[s]:
                     na = sum(seg[c] for c in sides[a])
                     nb = sum(seg[c] for c in sides[b])
                     if na != nb:
@@ -266,6 +288,8 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW):
                         c = max(small, key=lambda c: length[c] / seg[c])
                         seg[c] += 1
                         changed = True
+                if s in loose:
+                    continue
                 lengths = [sum(length[c] for c in side) for side in sides]
                 counts = [sum(seg[c] for c in side) for side in sides]
                 du = (lengths[0] + lengths[2]) / (counts[0] + counts[2])
@@ -279,10 +303,11 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW):
             if not changed:
                 break
         broken = [s for s, (_, sides) in active.items()
-                  if sum(seg[c] for c in sides[0]) != sum(seg[c] for c in sides[2])
-                  or sum(seg[c] for c in sides[1]) != sum(seg[c] for c in sides[3])
-                  or (max_skew is not None and _skew(sides, seg, length) > max_skew)
-                  or _aspect(sides, seg, length) > MAX_ASPECT * 1.01]
+                  if any(sum(seg[c] for c in sides[a]) != sum(seg[c] for c in sides[b])
+                         for a, b in pairs[s])
+                  or (s not in loose and max_skew is not None
+                      and _skew(sides, seg, length) > max_skew)
+                  or (s not in loose and _aspect(sides, seg, length) > MAX_ASPECT * 1.01)]
         if not broken:
             break
         for s in broken:
@@ -836,22 +861,29 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
             return min(fine, 2.0 * np.pi / options.opening_segments * model.radius(c))
         return fine if c in web_curves and strip_sizing else coarse
 
-    seg, mapped = solve_segments(model, dict(candidates), target,
-                                 None if options.align_nodes else MAX_SKEW)
+    candidates = dict(candidates)
+    loose = loose_ended(model, candidates, target) if options.loose_strip_ends else {}
+    candidates.update(loose)
+    seg, mapped = solve_segments(model, candidates, target,
+                                 None if options.align_nodes else MAX_SKEW, loose)
     flips = 0
     if recombination is not None:
-        flips = fix_parity(model, seg, mapped)
-    info.update(mapped_faces=len(mapped), surfaces=len(model.surfaces), parity_flips=flips)
+        flips = fix_parity(model, seg, mapped)  # loose-ended faces' ends stay as they are
+    loose = {s: face for s, face in loose.items() if s in mapped}
+    info.update(mapped_faces=len(mapped) - len(loose), loose_ended_faces=len(loose),
+                surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
         gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
     gmsh.model.mesh.generate(1)
     if options.align_nodes and mapped:
-        residual = align_nodes(model, mapped, seg)
+        residual = align_nodes(model, mapped, seg, loose)
         sheared = [s for s, angle in residual.items() if angle > ALIGN_MAX_SKEW]
         for s in sheared:
             del mapped[s]
-        info.update(aligned_faces=len(residual), sheared_faces=len(sheared),
-                    mapped_faces=len(mapped))
+        info.update(aligned_faces=len(residual), sheared_faces=len(sheared))
+    for s in loose:
+        mapped.pop(s, None)
+    info["mapped_faces"] = len(mapped)
     for s, (corners, _) in mapped.items():
         gmsh.model.mesh.setTransfiniteSurface(s, "Left", corners)
         gmsh.model.mesh.setRecombine(2, s)

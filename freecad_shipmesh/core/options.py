@@ -36,6 +36,9 @@ class MeshOptions:
     recombination_fallback: bool = True  # remesh bad unstructured faces with the other
     # recombination (Blossom <-> simple) and keep whichever measured better, face by face
     transfinite: bool = True  # mapped (structured) quads on 4-sided rectangular faces
+    loose_strip_ends: bool = True  # a mapped face whose ends carry junctions its size does
+    # not ask for (webs of another strip height meeting it) keeps its long sides matched and
+    # aligned but is meshed free: G1 12,950 -> 11,000 elements (see core.mesher.loose_ended)
     align_nodes: bool = True  # move curve nodes so opposite sides of mapped faces agree
     # (T-junctions otherwise shear the grid; faces still sheared > 20 degrees are meshed free)
     reuse_congruent: bool = True  # a free face whose boundary nodes are another's moved

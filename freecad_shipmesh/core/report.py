@@ -677,6 +677,8 @@ def _how_meshed(refinement, mesher):
         "recombination", "smoothing", "process")
     add("mapped faces", "{} of {} faces (nodes aligned for {}, {} of them then left free: too "
         "sheared)", "mapped_faces", "surfaces", "aligned_faces", "sheared_faces")
+    add("loose-ended strips", "{} meshed free on matched, aligned long sides (their ends carry "
+        "junctions of webs of another strip height)", "loose_ended_faces")
     add("meshed in parts", "{} parts on {} processes; {} faces meshed again, {} kept that mesh",
         "parts", "processes", "tried", "kept")
     add("congruent faces", "{} classes: {} faces took a moved copy of their class's best "

@@ -172,16 +172,16 @@ def test_mapped_faces_agree_on_opposite_sides_and_keep_the_aspect(small_sample, 
     solved = {}
     real_solve, real_align = mesher.solve_segments, mesher.align_nodes
 
-    def keep(model, mapped, target, max_skew=mesher.MAX_SKEW):
-        seg, active = real_solve(model, mapped, target, max_skew)
+    def keep(model, mapped, target, max_skew=mesher.MAX_SKEW, loose=()):
+        seg, active = real_solve(model, mapped, target, max_skew, loose)
         solved.update(model=model, seg=dict(seg), active=dict(active), candidates=len(mapped))
         return seg, active
 
-    def align(model, mapped, seg):
+    def align(model, mapped, seg, loose=()):
         free_curves = {abs(c) for s in model.surfaces if int(s) not in mapped
                        for c in model.surface_curves[int(s)]}
         before = {c: np.asarray(gmsh.model.mesh.getNodes(1, c)[1]).copy() for c in free_curves}
-        residual = real_align(model, mapped, seg)
+        residual = real_align(model, mapped, seg, loose)
         for c, xyz in before.items():
             assert np.allclose(np.asarray(gmsh.model.mesh.getNodes(1, c)[1]), xyz), c
         solved["residual"] = residual
@@ -322,11 +322,14 @@ def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_s
 
 
 def test_g1_meets_the_quality_floor():
-    """Issue #4's floor on G1 but the element count (measured 12,957 against 12,000)."""
+    """Issue #4's floor on G1: lambda >= 97, tau <= 4, xi >= 80, eta_bar >= 0.93 with at most
+    12,000 elements (measured 11,002, xi 80.04: the thinnest margin), and a conforming mesh."""
     dictionary = formats.load(reference_path("G1"))
     refined = refine.refine(dictionary, MeshOptions())
-    result, _ = mesh(refined)
+    result, info = mesh(refined)
     summary = quality.summary(result, quality.element_quality(result))
+    assert summary["elements"] <= 12000
+    assert info["loose_ended_faces"] > 0
     assert summary["lambda"] >= 97.0
     assert summary["tau"] <= 4.0
     assert summary["xi"] >= 80.0

@@ -181,7 +181,7 @@ def test_report_html_says_how_the_mesh_was_made(tmp_path, small):
     extra = {"refinement": {"faces": 250, "edges": 601, "overlaps": [{}, {}], "repairs": [],
                             "min_size": 150.0, "max_size": 225.0},
              "mesher": {"mapped_faces": 184, "surfaces": 250, "aligned_faces": 186,
-                        "sheared_faces": 2, "parts": {"parts": 13, "processes": 2, "tried": 60,
+                        "sheared_faces": 2, "loose_ended_faces": 83, "parts": {"parts": 13, "processes": 2, "tried": 60,
                                                       "kept": 37, "congruent_classes": 15,
                                                       "congruent_copies": 21,
                                                       "congruent_not_meshed": 4}}}
@@ -191,6 +191,7 @@ def test_report_html_says_how_the_mesh_was_made(tmp_path, small):
     assert "How it was meshed" in text
     assert "250 faces, 601 edges; 2 overlaps, 0 repairs" in text
     assert "184 of 250 faces" in text and "13 parts on 2 processes" in text
+    assert "83 meshed free on matched, aligned long sides" in text
     assert "15 classes: 21 faces took a moved copy" in text and "4 of them never meshed" in text
     report.write_report_html(path, mesh, q, MeshOptions(), None, summary, checks)
     assert "How it was meshed" not in path.read_text(encoding="utf-8")

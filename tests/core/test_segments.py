@@ -1,0 +1,63 @@
+"""Segment counts of mapped faces (core.mesher.solve_segments, loose_ended) on hand-made
+models: no BREP, no Gmsh session."""
+
+import types
+
+import numpy as np
+
+from freecad_shipmesh.core import mesher
+
+SIZE = 150.0
+
+
+def strips():
+    """Two web strips 4000 mm long stacked on curve 4: the upper one 112.5 mm high, its end at
+    x = 0 split at 100 mm by a junction of a web of another strip height (curves 2 and 3), the
+    lower one plain."""
+    length = {1: 4000.0, 2: 100.0, 3: 12.5, 4: 4000.0, 5: 112.5, 6: 112.5, 7: 4000.0, 8: 112.5}
+    model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
+    upper = ([10, 11, 12, 13], [[1], [2, 3], [4], [5]])
+    lower = ([12, 14, 15, 13], [[4], [6], [7], [8]])
+    return model, {1: upper, 2: lower}
+
+
+def target(c):
+    return SIZE
+
+
+def test_a_strip_whose_end_carries_a_junction_is_loose_ended_and_keeps_one_element_across():
+    model, candidates = strips()
+    loose = mesher.loose_ended(model, candidates, target)
+    assert set(loose) == {1}
+    assert loose[1] == candidates[1]  # its over-constrained pair is (1, 3) already
+    seg, active = mesher.solve_segments(model, dict(candidates), target, None, loose)
+    assert set(active) == {1, 2}
+    assert seg[1] == seg[4] == seg[7] == 27
+    assert seg[2] == seg[3] == 1 and seg[5] == 1  # the ends are left to the free mesher
+    assert seg[6] == seg[8] == 1
+
+
+def test_mapped_whole_the_junction_doubles_the_strip():
+    """What loose_ended avoids: mapped both ways, the 2 segments of the split end carry
+    across the whole strip (its other end raised to 2)."""
+    model, candidates = strips()
+    seg, active = mesher.solve_segments(model, dict(candidates), target, None)
+    assert seg[5] == 2 and set(active) == {1, 2}
+
+
+def test_loose_ended_turns_the_sides_so_the_loose_pair_is_1_and_3():
+    model, candidates = strips()
+    corners, sides = candidates[1]
+    turned = {1: (corners[1:] + corners[:1], sides[1:] + sides[:1])}  # split end now side 0
+    loose_corners, loose_sides = mesher.loose_ended(model, turned, target)[1]
+    assert [2, 3] in (loose_sides[1], loose_sides[3])
+    assert loose_sides == sides[2:] + sides[:2] and loose_corners == corners[2:] + corners[:2]
+
+
+def test_a_face_over_constrained_both_ways_stays_mapped_whole():
+    model, candidates = strips()
+    model.length.update({21: 100.0, 22: 50.0})
+    corners, sides = candidates[1]
+    both = {1: (corners, [[1], [2, 3], [4], [5]]), 3: (corners, [[21, 22], [2, 3], [21, 22],
+                                                               [2, 3]])}
+    assert set(mesher.loose_ended(model, both, target)) == {1}
