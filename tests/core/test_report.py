@@ -181,10 +181,10 @@ def test_report_html_says_how_the_mesh_was_made(tmp_path, small):
     extra = {"refinement": {"faces": 250, "edges": 601, "overlaps": [{}, {}], "repairs": [],
                             "min_size": 150.0, "max_size": 225.0},
              "mesher": {"mapped_faces": 184, "surfaces": 250, "aligned_faces": 186,
-                        "sheared_faces": 2, "loose_ended_faces": 83, "parts": {"parts": 13, "processes": 2, "tried": 60,
-                                                      "kept": 37, "congruent_classes": 15,
-                                                      "congruent_copies": 21,
-                                                      "congruent_not_meshed": 4}}}
+                        "sheared_faces": 2, "loose_ended_faces": 83,
+                        "parts": {"parts": 13, "processes": 2, "tried": 60, "kept": 37,
+                                  "congruent_classes": 15, "congruent_copies": 21,
+                                  "congruent_not_meshed": 4}}}
     path = tmp_path / "report.html"
     report.write_report_html(path, mesh, q, MeshOptions(), None, summary, checks, extra=extra)
     text = path.read_text(encoding="utf-8")
