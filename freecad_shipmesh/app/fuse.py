@@ -101,6 +101,8 @@ def general_fuse(shapes, tolerance, progress=None, group_size=None, workers=None
 
 def global_fuse(shapes, tolerance):
     """One OCC general fuse of all shapes, untouched inputs given their copy in the result."""
+    if len(shapes) == 1:  # OCC's MultiFusion fails without tools: a lone plate is itself
+        return Part.Compound([shapes[0]]), [[shapes[0]]]
     result, pieces = shapes[0].generalFuse(shapes[1:], tolerance)
     pieces = [list(p) for p in pieces]
     if all(pieces):

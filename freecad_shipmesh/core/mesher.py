@@ -33,6 +33,9 @@ ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "fron
               "quasi-quad": 11}
 RECOMBINATIONS = {"simple": 0, "blossom": 1, "simple-full-quad": 2, "blossom-full-quad": 3}
 MAPPED_ANGLE_TOLERANCE = 40.0  # degrees off 90 a mapped face's corner may be
+SKEWED_CORNER = 10.0  # degrees off 90 beyond which a mapped grid has no regular quad ...
+SKEWED_ELEMENTS = 3.0  # ... so a plane face this many coarse elements across both ways is
+# meshed free (regular quads inside, the skew left to its boundary): G1 xi 80.0 -> 81.7
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
@@ -206,12 +209,19 @@ class Model:
                                            * np.linalg.norm(nxt, axis=1))
         angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
         corners = np.flatnonzero(angles < CORNER_ANGLE)
-        if len(corners) != 4 or np.max(np.abs(angles[corners] - 90.0)) > MAPPED_ANGLE_TOLERANCE:
+        if len(corners) != 4:
+            return None
+        off_square = np.max(np.abs(angles[corners] - 90.0))
+        if off_square > MAPPED_ANGLE_TOLERANCE:
             return None
         sides = []
         for k in range(4):
             i0, i1 = corners[k], corners[(k + 1) % 4]
             sides.append([abs(signed[(i0 + j) % n]) for j in range((i1 - i0) % n)])
+        if off_square > SKEWED_CORNER and min(
+                sum(self.length[c] for c in side) for side in sides) >= (
+                SKEWED_ELEMENTS * self.refined.max_size) and gmsh.model.getType(2, s) == "Plane":
+            return None
         return [starts[i] for i in corners], sides
 
 

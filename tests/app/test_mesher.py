@@ -11,6 +11,7 @@ import pytest
 import gmsh
 from conftest import reference_path
 from freecad_shipmesh.app import refine
+from freecad_shipmesh.core import dictionary as dm
 from freecad_shipmesh.core import formats, gmsh_process, mesher, quality, sample
 from freecad_shipmesh.core.options import MeshOptions
 
@@ -334,4 +335,32 @@ def test_g1_meets_the_quality_floor():
     assert summary["tau"] <= 4.0
     assert summary["xi"] >= 80.0
     assert summary["eta_bar"] >= 0.93
+    assert_conforming(result, dictionary, refined)
+
+
+def _lone_plate(corners, size=150.0):
+    d = dm.ElementDictionary(name="lone plate")
+    for k, xyz in enumerate(corners):
+        d.points[str(k)] = np.array(xyz, dtype=float)
+    d.plates["P"] = dm.Plate("P", [str(k) for k in range(len(corners))], thickness=10.0)
+    options = MeshOptions(min_size=size, max_size=size)
+    return d, refine.refine(d, options), options
+
+
+@pytest.mark.parametrize("corners, mapped", [
+    ([(0, 0, 0), (3000, 0, 0), (3000, 2000, 0), (0, 2000, 0)], 1),  # a rectangle
+    ([(0, 0, 0), (3000, 0, 0), (4000, 2000, 0), (1000, 2000, 0)], 0),  # 26.6 deg off square
+    ([(0, 0, 0), (300, 0, 0), (400, 200, 0), (100, 200, 0)], 1),  # as skewed, 2 elements wide
+])
+def test_a_skewed_face_is_meshed_free_when_there_is_room_for_regular_quads(corners, mapped):
+    """A mapped grid on a parallelogram makes every quad as skewed as its corners (none
+    regular); a free mesh has regular quads inside. Small skewed faces stay mapped."""
+    dictionary, refined, options = _lone_plate(corners)
+    result, info = mesher.mesh_structure(refined, options)
+    summary = quality.summary(result, quality.element_quality(result))
+    assert info["mapped_faces"] == mapped
+    if mapped and corners[2][0] != corners[1][0]:
+        assert summary["xi"] == 0.0  # what a mapped grid of a skewed face gives
+    if not mapped:
+        assert summary["xi"] >= 25.0 and summary["lambda"] >= 95.0  # measured 32.9, 99.3
     assert_conforming(result, dictionary, refined)

@@ -265,3 +265,13 @@ def test_face_measures_of_a_forked_copy_equal_those_made_here(monkeypatch):
     assert np.array_equal(apart.edge_centroids, here.edge_centroids)
     assert apart.report["repairs"] == here.report["repairs"]
     assert apart.report["area_refined"] == here.report["area_refined"]
+
+
+def test_a_lone_plate_refines_to_itself():
+    """OCC's general fuse fails without a tool shape ('MultiFusion failed'): one plate (a user
+    selecting one face) is its own refinement."""
+    d = make({"a": (0, 0, 0), "b": (2000, 0, 0), "c": (2000, 1000, 0), "d": (0, 1000, 0)},
+             [dm.Plate("P", ["a", "b", "c", "d"], thickness=8.0)])
+    refined = refine.refine(d, MeshOptions())
+    assert set(refined.face_plate) == {"P"} and len(refined.face_plate) == 1
+    assert abs(sum(refined.face_areas) - 2.0e6) < 1.0
