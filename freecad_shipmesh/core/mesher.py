@@ -531,7 +531,8 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     optimisation after recombination walks every element of the model once per surface:
     quadratic in the model when the whole is meshed at once). With `other` (a recombination),
     each unstructured surface with non-conforming elements or triangles is meshed again with
-    it, and whichever result measured better is kept; the surfaces in `explore` that are still
+    it (those scoring RETRY_SCORE or more), and whichever result measured better is kept; the
+    surfaces in `explore` that are still
     not perfect are also meshed with each of EXPLORED_VARIANTS (their meshes are copied onto
     many congruent faces: see mesh_surfaces).
     Returns ({surface: snapshot}, surfaces meshed again, surfaces that kept another mesh)."""
@@ -541,7 +542,7 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     tried = kept = 0
     variants = [(None, other)] if other is not None else []
     for algorithm, recombination in variants + list(EXPLORED_VARIANTS):
-        retry = [s for s, score in scores.items() if score > 0
+        retry = [s for s, score in scores.items() if score >= RETRY_SCORE
                  and (algorithm is None or s in explore)]
         if not retry:
             continue
@@ -566,6 +567,9 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     return done, tried, kept
 
 
+RETRY_SCORE = 1.5  # a face scoring less (one non-conforming element and a triangle at most)
+# is not meshed again: on G1, G2, W1 and the sample at 8k and 32k no such second meshing ever
+# won (same meshes; G1 114 -> 83 second meshings)
 EXPLORED_VARIANTS = (("delaunay", 1), ("frontal", 1))  # (algorithm, recombination: Blossom)
 # tried as well on the meshed members of classes of EXPLORE_CLASS or more congruent faces,
 # whose mesh is copied many times. The sample's webs with openings (classes of 9 to 99 bands)
