@@ -567,6 +567,11 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     return done, tried, kept
 
 
+MAPPED_TIME = 0.02  # meshing time of a mapped element, in free elements (a free face's count
+# estimated from its boundary spacing) ...
+EXPLORE_TIME = 8.0  # ... and of an element of a face in `explore` (measured on the 130k sample:
+# 2.6e-5 s a mapped element, 2e-4 to 1.2e-3 s a free one, 4.5e-3 s one meshed 4 ways around an
+# opening). Dealing the parts by it: workers 1.8 / 4.0 s -> 3.0 / 3.1 s, the same mesh
 RETRY_SCORE = 1.5  # a face scoring less (one non-conforming element and a triangle at most)
 # is not meshed again: on G1, G2, W1 and the sample at 8k and 32k no such second meshing ever
 # won (same meshes; G1 114 -> 83 second meshings)
@@ -582,20 +587,27 @@ EXPLORE_CLASS = 8
 def partition(model, mapped, seg, workers, surfaces=None, explore=(), part_elements=None):
     """Parts of the surfaces of about part_elements estimated elements each (a mapped grid's
     count is known and costs little; a face in `explore` is meshed more often), at least one per
-    worker, and each worker's share of them
-    (largest first, each to the least loaded worker). Returns (parts, shares): a share is a
-    list of part indices; the shares do not depend on timing, so neither does the mesh."""
+    worker, and each worker's share of them (largest estimated time first, each to the least
+    loaded worker: a free face's time from its boundary spacing, see MAPPED_TIME). Returns
+    (parts, shares): a share is a list of part indices; the shares do not depend on timing, so
+    neither does the mesh."""
     part_elements = part_elements or PART_ELEMENTS
     surfaces = [int(s) for s in (model.surfaces if surfaces is None else surfaces)]
     coarse = max(model.refined.max_size, 1e-9)
-    work = []
+    work, time_ = [], []  # estimated elements (to cut parts) and meshing time (to deal them)
     for s in surfaces:
         if s in mapped:
             sides = mapped[s][1]
-            work.append(0.1 * sum(seg[c] for c in sides[0]) * sum(seg[c] for c in sides[1]))
+            elements = sum(seg[c] for c in sides[0]) * sum(seg[c] for c in sides[1])
+            work.append(0.1 * elements)
+            time_.append(MAPPED_TIME * elements)
         else:
             work.append(max(model.area[s] / coarse ** 2, 1.0)
                         * (1 + len(EXPLORED_VARIANTS) * (s in explore)))
+            curves = [abs(c) for c in model.surface_curves[s]]
+            spacing = sum(model.length[c] for c in curves) / max(sum(seg[c] for c in curves), 1)
+            time_.append(max(model.area[s] / max(spacing, 1e-9) ** 2, 1.0)
+                         * (EXPLORE_TIME if s in explore else 1.0))
     if not surfaces:
         return [], [[] for _ in range(workers)]
     cumulative = np.cumsum(work)
@@ -606,7 +618,7 @@ def partition(model, mapped, seg, workers, surfaces=None, explore=(), part_eleme
     for a, b in zip(bounds[:-1], bounds[1:]):
         if b > a:
             parts.append(surfaces[a:b])
-            cost.append(float(sum(work[a:b])))
+            cost.append(float(sum(time_[a:b])))
     shares, load = [[] for _ in range(workers)], [0.0] * workers
     for k in sorted(range(len(parts)), key=lambda k: (-cost[k], k)):
         w = min(range(workers), key=lambda w: (load[w], w))
