@@ -31,3 +31,31 @@ def reference(request):
     from freecad_shipmesh.core import formats
 
     return formats.load(reference_path(request.param))
+
+
+def two_webs(rod_on=None):
+    """Web A (x from 0 to 2000, y = 0) 450 mm high and web B (y from 0 to 2000, x = 0) 400 mm
+    high, each given as 4 strips as the reference files do, meeting at the line x = y = 0."""
+    import numpy as np
+
+    from freecad_shipmesh.core import dictionary as dm
+
+    d = dm.ElementDictionary(name="corner")
+    a_levels = [0.0, -112.5, -225.0, -337.5, -450.0]
+    b_levels = [0.0, -100.0, -200.0, -300.0, -400.0]
+    for k, z in enumerate(a_levels):
+        d.points["a0_%d" % k] = np.array([0.0, 0.0, z])
+        d.points["a1_%d" % k] = np.array([2000.0, 0.0, z])
+    for k, z in enumerate(b_levels):
+        d.points["b0_%d" % k] = np.array([0.0, 0.0, z])
+        d.points["b1_%d" % k] = np.array([0.0, 2000.0, z])
+    for web in "ab":
+        for k in range(4):
+            sid = "%s%d" % (web.upper(), k)
+            d.plates[sid] = dm.Plate(sid, ["%s0_%d" % (web, k), "%s1_%d" % (web, k),
+                                           "%s1_%d" % (web, k + 1), "%s0_%d" % (web, k + 1)],
+                                     kind="web", strip_of="")
+    if rod_on:
+        d.points["far"] = d.points[rod_on] + np.array([0.0, -500.0, 0.0])
+        d.rods["R"] = dm.Rod("R", (rod_on, "far"))
+    return d

@@ -228,6 +228,10 @@ def _add_options(parser):
                    help="triangle pairing into quads (default %(default)s)")
     g.add_argument("--no-transfinite", action="store_true",
                    help="no mapped meshing of rectangular faces")
+    g.add_argument("--snap-strip-corners", type=float, default=defaults.snap_strip_corners,
+                   help="move a web strip corner closer than this many strip widths to another "
+                   "web's strip line onto it, where webs of other strip heights meet (0: off; "
+                   "default %(default)s)")
     g.add_argument("--no-loose-strip-ends", action="store_true",
                    help="map a strip whose ends carry junctions of webs of another strip "
                    "height whole (by default it is meshed free on matched, aligned long sides, "
@@ -277,7 +281,8 @@ VALUE_FLAGS = (("tolerance", "--tolerance"), ("min_size", "--min-size"),
                ("processes", "--processes"), ("smoothing", "--smoothing"),
                ("optimize", "--optimize"), ("degenerate_angle", "--degenerate-angle"),
                ("degenerate_ratio", "--degenerate-ratio"),
-               ("opening_segments", "--opening-segments"))
+               ("opening_segments", "--opening-segments"),
+               ("snap_strip_corners", "--snap-strip-corners"))
 OFF_FLAGS = (("virtual_stiffeners", "--no-virtual-stiffeners"),
              ("transfinite", "--no-transfinite"), ("align_nodes", "--no-align-nodes"),
              ("loose_strip_ends", "--no-loose-strip-ends"),
@@ -326,6 +331,8 @@ def options_from_args(args):
         raise DictionaryError("--processes: at least 1")
     if args.opening_segments < 3:
         raise DictionaryError("--opening-segments: at least 3")
+    if not 0.0 <= args.snap_strip_corners < 0.5:
+        raise DictionaryError("--snap-strip-corners: a fraction of a strip width, 0 to 0.5")
     if args.time_limit is not None and args.time_limit <= 0:
         raise DictionaryError("--time-limit: a positive number of seconds")
     values = {field: getattr(args, _dest(flag)) for field, flag in VALUE_FLAGS}

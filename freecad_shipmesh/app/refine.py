@@ -18,6 +18,7 @@ import FreeCAD  # noqa: E402
 import Part  # noqa: E402
 
 from ..core import forked  # noqa: E402
+from ..core import junctions  # noqa: E402
 from ..core.dictionary import DictionaryError  # noqa: E402
 from ..core.dictionary import frame_of  # noqa: E402
 from ..core.options import MeshOptions  # noqa: E402
@@ -440,6 +441,10 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
     options = options or MeshOptions()
     say = progress or (lambda fraction, message: None)
     t0 = time.perf_counter()
+    dictionary, snapped = junctions.snap_strip_corners(dictionary, options.snap_strip_corners)
+    if snapped:
+        say(0.0, "{} web strip corners moved onto other webs' strip lines (up to {:g} mm)"
+            .format(len(snapped), max(m["by"] for m in snapped)))
     inputs = fuse_inputs(dictionary, options, say)
     tol = inputs.tolerance
     plate_ids, faces, lines, rods = inputs.plate_ids, inputs.faces, inputs.lines, inputs.rods
@@ -545,7 +550,7 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         "opening_regions_removed": len(in_opening),
         "openings_not_fused": inputs.holes_alone,
         "overlaps": _report_overlaps(face_plates, result_faces),
-        "repairs": found,
+        "repairs": snapped + found,
         "imprinted_points": imprinted,
         "area_input": inputs.input_area(),
         "area_refined": float(sum(face_areas)),
@@ -555,7 +560,7 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         "time_total": time.perf_counter() - t0,
     }
     say(1.0, "refined: {} faces, {} edges, {} overlaps, {} repairs".format(
-        len(result_faces), len(result_edges), len(report["overlaps"]), len(found)))
+        len(result_faces), len(result_edges), len(report["overlaps"]), len(report["repairs"])))
     return RefinedStructure(
         brep=brep,
         face_plate=[owners[0] for owners in face_plates],

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import gmsh
-from conftest import reference_path
+from conftest import reference_path, two_webs
 from freecad_shipmesh.app import refine
 from freecad_shipmesh.core import dictionary as dm
 from freecad_shipmesh.core import formats, gmsh_process, mesher, quality, sample
@@ -324,11 +324,13 @@ def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_s
 
 def test_g1_meets_the_quality_floor():
     """Issue #4's floor on G1: lambda >= 97, tau <= 4, xi >= 80, eta_bar >= 0.93 with at most
-    12,000 elements (measured 11,002, xi 80.04: the thinnest margin), and a conforming mesh."""
+    12,000 elements (measured 10,831: lambda 98.4, xi 82.7, tau 1.8, eta_bar 0.946), and a
+    conforming mesh."""
     dictionary = formats.load(reference_path("G1"))
     refined = refine.refine(dictionary, MeshOptions())
     result, info = mesh(refined)
     summary = quality.summary(result, quality.element_quality(result))
+    assert sum(r["kind"] == "strip corner moved" for r in refined.report["repairs"]) == 22
     assert summary["elements"] <= 12000
     assert info["loose_ended_faces"] > 0
     assert summary["lambda"] >= 97.0
@@ -364,3 +366,21 @@ def test_a_skewed_face_is_meshed_free_when_there_is_room_for_regular_quads(corne
     if not mapped:
         assert summary["xi"] >= 25.0 and summary["lambda"] >= 95.0  # measured 32.9, 99.3
     assert_conforming(result, dictionary, refined)
+
+
+def test_snapped_strip_corners_take_the_slivers_out_of_a_junction():
+    """Two webs given as strips of 112.5 and 100 mm meeting at a corner: unsnapped, the
+    junction line carries 12.5 to 37.5 mm pieces and slivers beside them; snapped (the
+    default), its corners are shared and no element is that thin."""
+    dictionary = two_webs()
+    measured = {}
+    for fraction in (0.0, 0.35):
+        options = MeshOptions(min_size=100.0, max_size=150.0, snap_strip_corners=fraction)
+        refined = refine.refine(dictionary, options)
+        result, _ = mesher.mesh_structure(refined, options)
+        q = quality.element_quality(result)
+        measured[fraction] = quality.summary(result, q)
+        assert_conforming(result, dictionary, refined)
+    assert measured[0.0]["min_edge_ratio"] < 0.2
+    assert measured[0.35]["min_edge_ratio"] > 0.3
+    assert measured[0.35]["lambda"] > measured[0.0]["lambda"]

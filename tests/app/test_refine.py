@@ -166,6 +166,8 @@ def test_response_points_inside_a_plate_and_on_a_rod_become_vertices():
 
 
 def test_reference_every_intersection_rod_end_and_response_point_is_a_vertex(reference):
+    """Every plate corner and rod end is a vertex, where it was or, for web strip corners
+    snapped onto another web's strip line (core.junctions), where the repair says."""
     r = refine.refine(reference)
     shape = compound(r)
     xyz = vertex_xyz(shape)
@@ -175,8 +177,14 @@ def test_reference_every_intersection_rod_end_and_response_point_is_a_vertex(ref
         required.update(plate.corners)
     for rod in reference.rods.values():
         required.update(rod.ends)
-    missing = [p for p in required
-               if not np.any(np.linalg.norm(xyz - reference.points[p], axis=1) <= reach)]
+    at = {p: reference.points[p] for p in required}
+    for repair in r.report["repairs"]:
+        if repair["kind"] == "strip corner moved":
+            moved = np.array(repair["at"])
+            assert 0 < np.linalg.norm(moved - reference.points[repair["point"]]) <= 0.5 * max(
+                reference.hints.strip_widths or [np.inf])
+            at[repair["point"]] = moved
+    missing = [p for p in required if not np.any(np.linalg.norm(xyz - at[p], axis=1) <= reach)]
     assert not missing, "points that are no vertex: {}".format(missing[:10])
     for p in reference.response_points.values():
         assert np.any(np.linalg.norm(xyz - p, axis=1) <= reach)

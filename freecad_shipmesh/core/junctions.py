@@ -1,0 +1,121 @@
+"""Web strips meeting at a junction, snapped together (numpy only).
+
+Dictionaries that give their webs as strips already (the reference files) split each web at
+its own height / 4: where a 450 mm web meets a 400 mm one, the junction line carries both
+webs' strip corners (-100, -112.5, -200, -225 ... mm), and the 12.5 to 37.5 mm pieces between
+them become slivers whatever the mesher does (G1's worst defects). The strip lines are not
+structure (the strips of one web are one plate, split for meshing), so a strip corner near
+another web's strip line is moved onto it, along its web's end: the web's outline and every
+real plate, rod and response point stay where they were. An idealisation an expert makes by
+hand; reported as a repair, and off with `snap_strip_corners = 0`.
+"""
+
+import collections
+import copy
+
+import numpy as np
+
+
+def _edges(plate):
+    c = plate.corners
+    return [(c[k], c[(k + 1) % len(c)]) for k in range(len(c))]
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def snap_strip_corners(dictionary, fraction, tolerance=None):
+    """(dictionary, moves): a copy of the dictionary whose web strip corners that lie within
+    `fraction` of their strip's width of another web's strip line (a side two strips of that
+    web share) are moved onto it, along their own web's end; and one repair entry per moved
+    point. Only corners that two coplanar strips share and nothing else uses move; of two
+    corners that would move onto each other (both webs end on the junction line), the one
+    met first (nearest, then by id) moves and the other stays."""
+    if not fraction or fraction <= 0:
+        return dictionary, []
+    tol = max(dictionary.tolerance if tolerance is None else tolerance, 1e-6)
+    points = dictionary.points
+    strips = [p for p in dictionary.plates.values()
+              if p.strip_of is not None and len(p.corners) == 4
+              and all(c in points for c in p.corners)]
+    if len(strips) < 2:
+        return dictionary, []
+    normal = {}
+    for p in strips:
+        xyz = np.array([points[c] for c in p.corners], dtype=float)
+        n = np.cross(xyz[2] - xyz[0], xyz[3] - xyz[1])
+        if np.linalg.norm(n) > 0:
+            normal[p.id] = n / np.linalg.norm(n)
+    owners = collections.defaultdict(list)
+    for p in strips:
+        if p.id in normal:
+            for a, b in _edges(p):
+                owners[frozenset((a, b))].append(p.id)
+    shared = {e: o for e, o in owners.items() if len(e) == 2 and len(o) == 2
+              and abs(abs(normal[o[0]] @ normal[o[1]]) - 1.0) < 1e-6}
+    if not shared:
+        return dictionary, []
+    users = collections.Counter(c for p in dictionary.plates.values() for c in set(p.corners))
+    users.update(e for r in dictionary.rods.values() for e in r.ends)
+    response = np.array(list(dictionary.response_points.values()), dtype=float).reshape(-1, 3)
+
+    lines = sorted(shared, key=sorted)
+    a = np.array([points[sorted(e)[0]] for e in lines], dtype=float)
+    b = np.array([points[sorted(e)[1]] for e in lines], dtype=float)
+    line_normal = np.array([normal[shared[e][0]] for e in lines])
+    moves = []
+    for e, pair in sorted(shared.items(), key=lambda item: sorted(item[0])):
+        for q in sorted(e):
+            if users[q] != 2:
+                continue
+            if len(response) and np.min(np.linalg.norm(response - points[q], axis=1)) <= tol:
+                continue
+            ends = []  # the far corners of the two strips' short sides at q (the web's end)
+            for sid in pair:
+                for x, y in _edges(dictionary.plates[sid]):
+                    if q in (x, y) and frozenset((x, y)) not in shared:
+                        ends.append(points[y if x == q else x] - points[q])
+            if len(ends) != 2:
+                continue
+            direction = _unit(ends[0])
+            if abs(direction @ _unit(ends[1]) + 1.0) > 1e-6:
+                continue  # not on a straight web end
+            limit = fraction * min(np.linalg.norm(v) for v in ends)
+            candidates = _meeting(points[q], direction, a, b, line_normal,
+                                  normal[pair[0]], tol, limit)
+            if candidates:
+                k, t = min(candidates, key=lambda kt: (abs(kt[1]), kt[0]))
+                moves.append((abs(t), q, points[q] + t * direction, shared[lines[k]], pair))
+    out = copy.copy(dictionary)
+    out.points = dict(points)
+    moved, vacated, report = set(), [], []
+    for distance, q, target, onto, pair in sorted(moves, key=lambda m: (m[0], m[1])):
+        if q in moved or any(np.linalg.norm(target - v) <= tol for v in vacated):
+            continue  # its partner moved onto this corner's line already
+        if any(np.linalg.norm(out.points[q] - out.points[m]) <= tol for m in moved):
+            continue
+        vacated.append(np.array(out.points[q], dtype=float))
+        out.points[q] = target
+        moved.add(q)
+        report.append({"kind": "strip corner moved", "point": q, "by": round(distance, 6),
+                       "strips": sorted(pair), "onto": sorted(onto),
+                       "at": [round(float(c), 3) for c in target]})
+    return (out, report) if report else (dictionary, [])
+
+
+def _meeting(q, direction, a, b, line_normal, own_normal, tol, limit):
+    """[(line index, t)]: the strip lines (segments a-b of webs not coplanar with this one, in
+    whose plane q lies) that the line q + t * direction meets within |t| < limit."""
+    other_plane = np.abs(np.abs(line_normal @ own_normal) - 1.0) > 1e-6
+    in_plane = np.abs(np.einsum("ij,ij->i", q - a, line_normal)) <= tol
+    out = []
+    for k in np.flatnonzero(other_plane & in_plane):
+        m = np.column_stack([direction, a[k] - b[k]])
+        (t, s), *_ = np.linalg.lstsq(m, a[k] - q, rcond=None)
+        if not -1e-9 <= s <= 1.0 + 1e-9 or not 1e-9 < abs(t) < limit:
+            continue
+        if np.linalg.norm(q + t * direction - (a[k] + s * (b[k] - a[k]))) > tol:
+            continue
+        out.append((int(k), float(t)))
+    return out
