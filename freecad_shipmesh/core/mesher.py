@@ -530,11 +530,10 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     is cleared once copied, so Gmsh never holds more than one part (its topological
     optimisation after recombination walks every element of the model once per surface:
     quadratic in the model when the whole is meshed at once). With `other` (a recombination),
-    each unstructured surface with non-conforming elements or triangles is meshed again with
-    it (those scoring RETRY_SCORE or more), and whichever result measured better is kept; the
-    surfaces in `explore` that are still
-    not perfect are also meshed with each of EXPLORED_VARIANTS (their meshes are copied onto
-    many congruent faces: see mesh_surfaces).
+    each unstructured surface scoring RETRY_SCORE or more (non-conforming elements, triangles)
+    is meshed again with it, and whichever result measured better is kept; the surfaces in
+    `explore` that still score that much are also meshed with each of EXPLORED_VARIANTS (their
+    meshes are copied onto many congruent faces: see mesh_surfaces).
     Returns ({surface: snapshot}, surfaces meshed again, surfaces that kept another mesh)."""
     _generate_part(part, shown, first, optimize, model)
     done = {s: _snapshot(s) for s in part}
@@ -894,7 +893,8 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
                                  None if options.align_nodes else MAX_SKEW, loose)
     flips = 0
     if recombination is not None:
-        flips = fix_parity(model, seg, mapped)  # loose-ended faces' ends stay as they are
+        flips = fix_parity(model, seg, mapped)  # loose-ended faces count as mapped: their
+        # ends keep their counts (adding segments to 12.5 mm curves: G1 lambda 97.4 -> 96.2)
     loose = {s: face for s, face in loose.items() if s in mapped}
     info.update(mapped_faces=len(mapped) - len(loose), loose_ended_faces=len(loose),
                 surfaces=len(model.surfaces), parity_flips=flips)
