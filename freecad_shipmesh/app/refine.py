@@ -68,6 +68,8 @@ class WebSplit:
         self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
         self.crossings = self._crossings(dictionary, plate)
+        self.plate_id = plate.id
+        self.end_levels = ({}, {})  # level -> v where its strip line meets the end u0 / u1
         self.replaced = []
         if covered_by:
             self._take_levels(dictionary, covered_by)
@@ -191,8 +193,10 @@ class WebSplit:
         out = []
         for level in self.levels:
             for a, b in self.strip_intervals(level):
-                out.append(("strip", Part.LineSegment(self.point(a, level),
-                                                      self.point(b, level)).toShape()))
+                va = self.end_levels[0].get(level, level) if a <= self.u0 else level
+                vb = self.end_levels[1].get(level, level) if b >= self.u1 else level
+                out.append(("strip", Part.LineSegment(self.point(a, va),
+                                                      self.point(b, vb)).toShape()))
         for u in self.virtual_positions():
             out.append(("virtual", Part.LineSegment(self.point(u, self.v0),
                                                     self.point(u, self.v1)).toShape()))
@@ -203,6 +207,67 @@ class WebSplit:
             for piece in edge.common(face).Edges:
                 clipped.append((role, piece))
         return clipped
+
+
+def snap_strip_ends(splits, fraction, tol):
+    """Where a web ends on another web (a corner, or a T on its face) whose strip lines meet
+    that end within `fraction` of a strip width of its own strip line, its line ends there
+    instead (slanting by as much over its length): the slivers between two webs' levels
+    (400 and 450 mm webs: 12.5 to 37.5 mm) go, as core.junctions does for webs given as
+    strips. Webs in the order given; a line already meeting another's end is left as it is.
+    Returns one repair entry per moved line end."""
+    if not fraction or fraction <= 0 or len(splits) < 2:
+        return []
+    normals = np.array([np.cross(w.ex, w.ey) for w in splits])
+    origins = np.array([w.origin for w in splits])
+    moved = []
+    for i, web in enumerate(splits):
+        if not web.rectangular:
+            continue
+        for end, u in enumerate((web.u0, web.u1)):
+            p0, p1 = web.origin + u * web.ex + web.v0 * web.ey, web.origin + u * web.ex + (
+                web.v1 * web.ey)
+            in_plane = (np.abs(np.einsum("ij,ij->i", p0 - origins, normals)) <= tol) & (
+                np.abs(np.einsum("ij,ij->i", p1 - origins, normals)) <= tol)
+            in_plane[i] = False
+            meets = []  # v along this end where another web's strip line crosses it
+            for k in np.flatnonzero(in_plane):
+                meets += _crossings_of_end(splits[k], p0, p1, web.v0, web.v1, tol)
+            if not meets:
+                continue
+            meets = np.array(sorted(set(meets)))
+            for level in web.levels:
+                if web.end_levels[end].get(level, level) != level:
+                    continue
+                k = int(np.argmin(np.abs(meets - level)))
+                gap = abs(meets[k] - level)
+                if tol < gap < fraction * web.strip_width:
+                    web.end_levels[end][level] = float(meets[k])
+                    moved.append({"kind": "strip line end moved", "web": web.plate_id,
+                                  "by": round(float(gap), 6),
+                                  "at": [round(float(c), 3) for c in (
+                                      web.origin + u * web.ex + meets[k] * web.ey)]})
+    return moved
+
+
+def _crossings_of_end(other, p0, p1, v0, v1, tol):
+    """v (from p0 = v0 to p1 = v1) where the strip lines of web `other`, whose plane holds
+    the segment p0-p1, cross it: at their ends as they stand (snapped or not) or along them."""
+    a = np.array([(p0 - other.origin) @ other.ex, (p0 - other.origin) @ other.ey])
+    b = np.array([(p1 - other.origin) @ other.ex, (p1 - other.origin) @ other.ey])
+    out = []
+    for level in other.levels:
+        for lo, hi in other.strip_intervals(level):
+            start = (lo, other.end_levels[0].get(level, level) if lo <= other.u0 else level)
+            stop = (hi, other.end_levels[1].get(level, level) if hi >= other.u1 else level)
+            m = np.column_stack([b - a, np.subtract(start, stop)])
+            if abs(np.linalg.det(m)) < 1e-12:
+                continue
+            t, s = np.linalg.solve(m, np.subtract(start, a))
+            span = np.linalg.norm(b - a)
+            if -tol / span <= t <= 1 + tol / span and -1e-9 <= s <= 1 + 1e-9:
+                out.append(round(float(v0 + t * (v1 - v0)), 6))
+    return out
 
 
 def _is_strip(plate):
@@ -253,6 +318,7 @@ class FuseInputs:
         self.faces = []
         self.face_areas = None  # the plate faces' areas where known (measured before BREP)
         self.webs = {}  # web plate id -> WebSplit
+        self.snapped_ends = []  # repairs: strip line ends moved onto another web's lines
         self.lines = []  # (web plate id or None, role, edge)
         self.replaced = set()
         self.holes = []  # (name, face)
@@ -355,6 +421,8 @@ def _split_webs(dictionary, options, out):
             split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered)
             out.replaced.update(split.replaced)
         out.webs[pid] = split
+    out.snapped_ends = snap_strip_ends(list(out.webs.values()), options.snap_strip_corners,
+                                       out.tolerance)
 
 
 def _opening_faces(dictionary, out):
@@ -550,7 +618,7 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         "opening_regions_removed": len(in_opening),
         "openings_not_fused": inputs.holes_alone,
         "overlaps": _report_overlaps(face_plates, result_faces),
-        "repairs": snapped + found,
+        "repairs": snapped + inputs.snapped_ends + found,
         "imprinted_points": imprinted,
         "area_input": inputs.input_area(),
         "area_refined": float(sum(face_areas)),

@@ -384,3 +384,33 @@ def test_snapped_strip_corners_take_the_slivers_out_of_a_junction():
     assert measured[0.0]["min_edge_ratio"] < 0.2
     assert measured[0.35]["min_edge_ratio"] > 0.3
     assert measured[0.35]["lambda"] > measured[0.0]["lambda"]
+
+
+@pytest.mark.parametrize("b_at_x, moved, lambda_floor", [(0.0, [12.5, 25.0, 37.5], 99.0),
+                                                          (1000.0, [12.5, 25.0], 96.0)])
+def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, moved,
+                                                                     lambda_floor):
+    """Webs given whole (as FreeCAD models give them), 450 and 400 mm high, meeting at a
+    corner (B at x = 0) or B ending on A's face (x = 1000): the strip lines the refinement
+    draws end on the other web's where they come within 0.35 of a strip width (measured
+    lambda 94.4 -> 99.4 at the corner, 93.2 -> 96.2 at the T)."""
+    d = dm.ElementDictionary(name="whole webs")
+    points = {"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -450),
+              "a0b": (0, 0, -450), "b0t": (b_at_x, 0, 0), "b1t": (b_at_x, 2000, 0),
+              "b1b": (b_at_x, 2000, -400), "b0b": (b_at_x, 0, -400)}
+    for k, xyz in points.items():
+        d.points[k] = np.array(xyz, dtype=float)
+    d.plates["A"] = dm.Plate("A", ["a0t", "a1t", "a1b", "a0b"], kind="web", thickness=10.0)
+    d.plates["B"] = dm.Plate("B", ["b0t", "b1t", "b1b", "b0b"], kind="web", thickness=10.0)
+    summaries = {}
+    for fraction in (0.0, 0.35):
+        options = MeshOptions(snap_strip_corners=fraction)
+        refined = refine.refine(d, options)
+        result, _ = mesher.mesh_structure(refined, options)
+        summaries[fraction] = quality.summary(result, quality.element_quality(result))
+        assert_conforming(result, d, refined)
+        ends = sorted(r["by"] for r in refined.report["repairs"]
+                      if r["kind"] == "strip line end moved")
+        assert ends == (moved if fraction else [])
+    assert summaries[0.0]["min_edge_ratio"] < 0.2
+    assert summaries[0.35]["lambda"] >= lambda_floor > summaries[0.0]["lambda"]
