@@ -209,14 +209,16 @@ class WebSplit:
         return clipped
 
 
-def snap_strip_ends(splits, fraction, tol):
+def snap_strip_ends(splits, fraction, tol, given=None):
     """Where a web ends on another web (a corner, or a T on its face) whose strip lines meet
     that end within `fraction` of a strip width of its own strip line, its line ends there
     instead (slanting by as much over its length): the slivers between two webs' levels
     (400 and 450 mm webs: 12.5 to 37.5 mm) go, as core.junctions does for webs given as
-    strips. Webs in the order given; a line already meeting another's end is left as it is.
-    Returns one repair entry per moved line end."""
-    if not fraction or fraction <= 0 or len(splits) < 2:
+    strips. `given`: (a, b, normal) of the strip lines of webs given as strips
+    (core.junctions.strip_lines), met the same way. Webs in the order given; a line already
+    meeting another's end is left as it is. Returns one repair entry per moved line end."""
+    given_a, given_b, given_normal = given if given is not None else (np.zeros((0, 3)),) * 3
+    if not fraction or fraction <= 0 or not splits or len(splits) + len(given_a) < 2:
         return []
     normals = np.array([np.cross(w.ex, w.ey) for w in splits])
     origins = np.array([w.origin for w in splits])
@@ -224,6 +226,7 @@ def snap_strip_ends(splits, fraction, tol):
     for i, web in enumerate(splits):
         if not web.rectangular:
             continue
+        wants = ({}, {})  # end -> {level: v it would end at}
         for end, u in enumerate((web.u0, web.u1)):
             p0, p1 = web.origin + u * web.ex + web.v0 * web.ey, web.origin + u * web.ex + (
                 web.v1 * web.ey)
@@ -233,21 +236,65 @@ def snap_strip_ends(splits, fraction, tol):
             meets = []  # v along this end where another web's strip line crosses it
             for k in np.flatnonzero(in_plane):
                 meets += _crossings_of_end(splits[k], p0, p1, web.v0, web.v1, tol)
+            meets += _crossings_of_given(given_a, given_b, given_normal, p0, p1, web, tol)
             if not meets:
                 continue
             meets = np.array(sorted(set(meets)))
             for level in web.levels:
-                if web.end_levels[end].get(level, level) != level:
-                    continue
                 k = int(np.argmin(np.abs(meets - level)))
-                gap = abs(meets[k] - level)
-                if tol < gap < fraction * web.strip_width:
-                    web.end_levels[end][level] = float(meets[k])
-                    moved.append({"kind": "strip line end moved", "web": web.plate_id,
-                                  "by": round(float(gap), 6),
-                                  "at": [round(float(c), 3) for c in (
-                                      web.origin + u * web.ex + meets[k] * web.ey)]})
+                if abs(meets[k] - level) <= tol:
+                    wants[end][level] = level  # meets another's line already: holds
+                elif abs(meets[k] - level) < fraction * web.strip_width:
+                    wants[end][level] = float(meets[k])
+        shifted = []
+        for level in web.levels:
+            v0, v1 = wants[0].get(level), wants[1].get(level)
+            if v0 is not None and v1 is not None and abs(v0 - v1) > tol:
+                web.end_levels[0][level], web.end_levels[1][level] = v0, v1  # slanted
+                shifted.append(level)
+                _note(moved, web, level, ((0, v0), (1, v1)))
+            else:  # one end asks, or both the same: the whole line moves, straight
+                v = v0 if v0 is not None else v1
+                shifted.append(level if v is None else v)
+                if v is not None and abs(v - level) > tol:
+                    _note(moved, web, level, ((0, v), (1, v)))
+        web.end_levels = tuple({shifted[web.levels.index(k)]: v for k, v in ends.items()}
+                               for ends in web.end_levels)
+        web.levels = shifted
     return moved
+
+
+def _note(moved, web, level, ends):
+    """One repair entry per strip line end that moved."""
+    for end, v in ends:
+        if abs(v - level) > 1e-9:
+            u = web.u0 if end == 0 else web.u1
+            moved.append({"kind": "strip line end moved", "web": web.plate_id,
+                          "by": round(float(abs(v - level)), 6),
+                          "at": [round(float(c), 3) for c in (web.origin + u * web.ex
+                                                              + v * web.ey)]})
+
+
+def _crossings_of_given(a, b, normal, p0, p1, web, tol):
+    """v along the end p0 (v0) - p1 (v1) of `web` where the given strip lines a-b (of other
+    webs, in whose plane the end lies) cross it."""
+    if not len(a):
+        return []
+    own = np.cross(web.ex, web.ey)
+    other = np.abs(np.abs(normal @ own) - 1.0) > 1e-6
+    held = (np.abs(np.einsum("ij,ij->i", p0 - a, normal)) <= tol) & (
+        np.abs(np.einsum("ij,ij->i", p1 - a, normal)) <= tol)
+    out = []
+    span = np.linalg.norm(p1 - p0)
+    for k in np.flatnonzero(other & held):
+        m = np.column_stack([p1 - p0, a[k] - b[k]])
+        (t, s), *_ = np.linalg.lstsq(m, a[k] - p0, rcond=None)
+        if not (-tol / span <= t <= 1 + tol / span and -1e-9 <= s <= 1 + 1e-9):
+            continue
+        if np.linalg.norm(p0 + t * (p1 - p0) - (a[k] + s * (b[k] - a[k]))) > tol:
+            continue
+        out.append(round(float(web.v0 + t * (web.v1 - web.v0)), 6))
+    return out
 
 
 def _crossings_of_end(other, p0, p1, v0, v1, tol):
@@ -422,7 +469,7 @@ def _split_webs(dictionary, options, out):
             out.replaced.update(split.replaced)
         out.webs[pid] = split
     out.snapped_ends = snap_strip_ends(list(out.webs.values()), options.snap_strip_corners,
-                                       out.tolerance)
+                                       out.tolerance, junctions.strip_lines(dictionary))
 
 
 def _opening_faces(dictionary, out):

@@ -34,26 +34,9 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
     met first (nearest, then by id) moves and the other stays."""
     if not fraction or fraction <= 0:
         return dictionary, []
-    tol = max(dictionary.tolerance if tolerance is None else tolerance, 1e-6)
+    tol = tol_of(dictionary, tolerance)
     points = dictionary.points
-    strips = [p for p in dictionary.plates.values()
-              if p.strip_of is not None and len(p.corners) == 4
-              and all(c in points for c in p.corners)]
-    if len(strips) < 2:
-        return dictionary, []
-    normal = {}
-    for p in strips:
-        xyz = np.array([points[c] for c in p.corners], dtype=float)
-        n = np.cross(xyz[2] - xyz[0], xyz[3] - xyz[1])
-        if np.linalg.norm(n) > 0:
-            normal[p.id] = n / np.linalg.norm(n)
-    owners = collections.defaultdict(list)
-    for p in strips:
-        if p.id in normal:
-            for a, b in _edges(p):
-                owners[frozenset((a, b))].append(p.id)
-    shared = {e: o for e, o in owners.items() if len(e) == 2 and len(o) == 2
-              and abs(abs(normal[o[0]] @ normal[o[1]]) - 1.0) < 1e-6}
+    normal, shared = _strip_edges(dictionary, tol)
     if not shared:
         return dictionary, []
     users = collections.Counter(c for p in dictionary.plates.values() for c in set(p.corners))
@@ -102,6 +85,66 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
                        "strips": sorted(pair), "onto": sorted(onto),
                        "at": [round(float(c), 3) for c in target]})
     return (out, report) if report else (dictionary, [])
+
+
+def strip_lines(dictionary, tolerance=None):
+    """(a, b, normal): the sides two coplanar web strips of the dictionary share (the strip
+    lines of webs given as strips; strips a web given whole covers are left out: the
+    refinement draws that web's own), as arrays of end points and their web's unit normal."""
+    normal, shared = _strip_edges(dictionary, tol_of(dictionary, tolerance))
+    lines = sorted(shared, key=sorted)
+    points = dictionary.points
+    a = np.array([points[sorted(e)[0]] for e in lines], dtype=float).reshape(-1, 3)
+    b = np.array([points[sorted(e)[1]] for e in lines], dtype=float).reshape(-1, 3)
+    return a, b, np.array([normal[shared[e][0]] for e in lines]).reshape(-1, 3)
+
+
+def _strip_edges(dictionary, tol):
+    """({strip id: unit normal}, {frozenset of 2 point ids: [the 2 strips sharing that side]})
+    of the web strips not covered by a web given whole."""
+    points = dictionary.points
+    strips = [p for p in dictionary.plates.values()
+              if p.strip_of is not None and len(p.corners) == 4
+              and all(c in points for c in p.corners)]
+    wholes = [np.array([points[c] for c in p.corners], dtype=float)
+              for p in dictionary.plates.values() if p.kind == "web" and p.strip_of is None
+              and len(p.corners) == 4 and all(c in points for c in p.corners)]
+    strips = [p for p in strips if not _covered(p, points, wholes, tol)]
+    normal = {}
+    for p in strips:
+        xyz = np.array([points[c] for c in p.corners], dtype=float)
+        n = np.cross(xyz[2] - xyz[0], xyz[3] - xyz[1])
+        if np.linalg.norm(n) > 0:
+            normal[p.id] = n / np.linalg.norm(n)
+    owners = collections.defaultdict(list)
+    for p in strips:
+        if p.id in normal:
+            for a, b in _edges(p):
+                owners[frozenset((a, b))].append(p.id)
+    shared = {e: o for e, o in owners.items() if len(e) == 2 and len(o) == 2
+              and abs(abs(normal[o[0]] @ normal[o[1]]) - 1.0) < 1e-6}
+    return normal, shared
+
+
+def tol_of(dictionary, tolerance):
+    return max(dictionary.tolerance if tolerance is None else tolerance, 1e-6)
+
+
+def _covered(strip, points, wholes, tol):
+    """True when a web given whole (the refinement splits it itself, from these strips'
+    levels) lies in the strip's plane and holds its corners: such strips are replaced, and
+    their corners are the whole web's strip levels, not to be moved."""
+    xyz = np.array([points[c] for c in strip.corners], dtype=float)
+    for whole in wholes:
+        n = np.cross(whole[2] - whole[0], whole[3] - whole[1])
+        if not np.linalg.norm(n):
+            continue
+        n = n / np.linalg.norm(n)
+        if np.max(np.abs((xyz - whole[0]) @ n)) > tol:
+            continue
+        if np.all((xyz >= whole.min(axis=0) - tol) & (xyz <= whole.max(axis=0) + tol)):
+            return True
+    return False
 
 
 def _meeting(q, direction, a, b, line_normal, own_normal, tol, limit):

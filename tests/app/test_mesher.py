@@ -324,13 +324,14 @@ def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_s
 
 def test_g1_meets_the_quality_floor():
     """Issue #4's floor on G1: lambda >= 97, tau <= 4, xi >= 80, eta_bar >= 0.93 with at most
-    12,000 elements (measured 10,831: lambda 98.4, xi 82.7, tau 1.8, eta_bar 0.946), and a
+    12,000 elements (measured 10,829: lambda 98.4, xi 82.6, tau 1.8, eta_bar 0.946), and a
     conforming mesh."""
     dictionary = formats.load(reference_path("G1"))
     refined = refine.refine(dictionary, MeshOptions())
     result, info = mesh(refined)
     summary = quality.summary(result, quality.element_quality(result))
-    assert sum(r["kind"] == "strip corner moved" for r in refined.report["repairs"]) == 22
+    kinds = [r["kind"] for r in refined.report["repairs"]]
+    assert kinds.count("strip corner moved") == 12 and kinds.count("strip line end moved") == 8
     assert summary["elements"] <= 12000
     assert info["loose_ended_faces"] > 0
     assert summary["lambda"] >= 97.0
@@ -409,8 +410,8 @@ def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, mov
         result, _ = mesher.mesh_structure(refined, options)
         summaries[fraction] = quality.summary(result, quality.element_quality(result))
         assert_conforming(result, d, refined)
-        ends = sorted(r["by"] for r in refined.report["repairs"]
-                      if r["kind"] == "strip line end moved")
+        ends = sorted({r["by"] for r in refined.report["repairs"]
+                       if r["kind"] == "strip line end moved"})
         assert ends == (moved if fraction else [])
     assert summaries[0.0]["min_edge_ratio"] < 0.2
     assert summaries[0.35]["lambda"] >= lambda_floor > summaries[0.0]["lambda"]

@@ -167,18 +167,24 @@ def test_response_points_inside_a_plate_and_on_a_rod_become_vertices():
 
 def test_reference_every_intersection_rod_end_and_response_point_is_a_vertex(reference):
     """Every plate corner and rod end is a vertex, where it was or, for web strip corners
-    snapped onto another web's strip line (core.junctions), where the repair says."""
+    snapped onto another web's strip line (core.junctions), where the repair says; so is every
+    strip line end the refinement moved (the strips a web given whole replaces take its
+    lines)."""
     r = refine.refine(reference)
     shape = compound(r)
     xyz = vertex_xyz(shape)
     reach = np.maximum([v.Tolerance for v in shape.Vertexes], reference.tolerance)
     required = set()
+    replaced = set(r.report["strips_replaced"])  # their levels are their web's strip lines
     for plate in reference.plates.values():
-        required.update(plate.corners)
+        if plate.id not in replaced:
+            required.update(plate.corners)
     for rod in reference.rods.values():
         required.update(rod.ends)
     at = {p: reference.points[p] for p in required}
     for repair in r.report["repairs"]:
+        if repair["kind"] == "strip line end moved":
+            assert np.any(np.linalg.norm(xyz - np.array(repair["at"]), axis=1) <= max(reach))
         if repair["kind"] == "strip corner moved":
             moved = np.array(repair["at"])
             assert 0 < np.linalg.norm(moved - reference.points[repair["point"]]) <= 0.5 * max(
