@@ -415,3 +415,28 @@ def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, mov
         assert ends == (moved if fraction else [])
     assert summaries[0.0]["min_edge_ratio"] < 0.2
     assert summaries[0.35]["lambda"] >= lambda_floor > summaries[0.0]["lambda"]
+
+
+def test_g1_through_a_freecad_document_meshes_like_its_dictionary():
+    """The same model read back from the FreeCAD document the import builds (no size hints
+    there, webs and their strips as objects): about the same mesh as from its JSON. Session
+    4 broke this once (49,490 against 10,831 elements: a web's strip levels taken from
+    strips whose corners had moved at one end) and only a screenshot showed it."""
+    import FreeCAD
+
+    from freecad_shipmesh.app import shapes
+
+    dictionary = formats.load(reference_path("G1"))
+    doc = shapes.build_document(dictionary, name="G1_roundtrip")
+    try:
+        read_back = shapes.dictionary_from_document(doc, warnings=[])
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    counts = {}
+    for name, d in (("json", dictionary), ("document", read_back)):
+        refined = refine.refine(d, MeshOptions())
+        result, _ = mesh(refined)
+        summary = quality.summary(result, quality.element_quality(result))
+        counts[name] = summary["elements"]
+        assert summary["lambda"] >= 97.0, name
+    assert counts["document"] <= 1.1 * counts["json"]
