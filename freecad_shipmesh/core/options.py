@@ -17,8 +17,9 @@ class MeshOptions:
     snap_strip_corners: float = 0.35  # where webs of other strip heights meet, a strip corner
     # (webs given as strips: core.junctions) or a strip line's end (webs split here:
     # app.refine.snap_strip_ends) closer than this many strip widths to the other web's strip
-    # line moves onto it (0: off). G1: 22 corners, lambda 97.5 -> 98.4, tau 2.4 -> 1.8 (0.25:
-    # 97.9; 0.5: 98.0, tau 1.5); two whole webs, 450 and 400 mm, at a corner: 94.4 -> 99.4
+    # line moves onto it (0: off). G1: 12 corners and 8 line ends, lambda 97.5 -> 98.4, tau
+    # 2.4 -> 1.8 (0.25: 97.9; 0.5: 98.0, tau 1.5, with corners only); two whole webs, 450 and
+    # 400 mm, at a corner: 94.4 -> 99.4
     align_junctions: bool = False  # split rectangles so opposite sides share T-junctions
     # (measured worse on G1/G2/W1: the split lines propagate 50 mm flange offsets everywhere)
     # Sizing (mm); None: derived from the web heights as DOMAIN.md says
