@@ -167,6 +167,12 @@ class WebSplit:
 
     def strip_intervals(self, level):
         """u intervals of a strip line at v = level, cut where it would meet an opening."""
+        cache = self.__dict__.setdefault("_intervals", {})
+        if level not in cache:
+            cache[level] = self._strip_intervals(level)
+        return cache[level]
+
+    def _strip_intervals(self, level):
         clear = CONFLICT_FRACTION * self.strip_width
         edges = sorted(u for u, _ in self._band_edges())
         blocked = []
@@ -222,6 +228,9 @@ def snap_strip_ends(splits, fraction, tol, given=None):
         return []
     normals = np.array([np.cross(w.ex, w.ey) for w in splits])
     origins = np.array([w.origin for w in splits])
+    boxes = np.array([[w.origin + u * w.ex + v * w.ey for u in (w.u0, w.u1) for v in (w.v0, w.v1)]
+                      for w in splits]).reshape(-1, 4, 3)
+    lo, hi = boxes.min(axis=1) - tol, boxes.max(axis=1) + tol
     moved = []
     for i, web in enumerate(splits):
         if not web.rectangular:
@@ -230,7 +239,8 @@ def snap_strip_ends(splits, fraction, tol, given=None):
         for end, u in enumerate((web.u0, web.u1)):
             p0, p1 = web.origin + u * web.ex + web.v0 * web.ey, web.origin + u * web.ex + (
                 web.v1 * web.ey)
-            in_plane = (np.abs(np.einsum("ij,ij->i", p0 - origins, normals)) <= tol) & (
+            near = np.all((np.minimum(p0, p1) <= hi) & (np.maximum(p0, p1) >= lo), axis=1)
+            in_plane = near & (np.abs(np.einsum("ij,ij->i", p0 - origins, normals)) <= tol) & (
                 np.abs(np.einsum("ij,ij->i", p1 - origins, normals)) <= tol)
             in_plane[i] = False
             meets = []  # v along this end where another web's strip line crosses it
@@ -261,6 +271,7 @@ def snap_strip_ends(splits, fraction, tol, given=None):
         web.end_levels = tuple({shifted[web.levels.index(k)]: v for k, v in ends.items()}
                                for ends in web.end_levels)
         web.levels = shifted
+        web.__dict__.pop("_line_ends", None)
     return moved
 
 
@@ -297,24 +308,41 @@ def _crossings_of_given(a, b, normal, p0, p1, web, tol):
     return out
 
 
+def _line_ends(web):
+    """(starts, stops): (u, v) of both ends of every strip line piece of `web` as it stands,
+    kept on the web until snap_strip_ends moves its lines."""
+    cached = web.__dict__.get("_line_ends")
+    if cached is None:
+        starts, stops = [], []
+        for level in web.levels:
+            for lo, hi in web.strip_intervals(level):
+                starts.append((lo, web.end_levels[0].get(level, level) if lo <= web.u0
+                               else level))
+                stops.append((hi, web.end_levels[1].get(level, level) if hi >= web.u1
+                              else level))
+        cached = web._line_ends = (np.array(starts).reshape(-1, 2),
+                                   np.array(stops).reshape(-1, 2))
+    return cached
+
+
 def _crossings_of_end(other, p0, p1, v0, v1, tol):
     """v (from p0 = v0 to p1 = v1) where the strip lines of web `other`, whose plane holds
     the segment p0-p1, cross it: at their ends as they stand (snapped or not) or along them."""
     a = np.array([(p0 - other.origin) @ other.ex, (p0 - other.origin) @ other.ey])
     b = np.array([(p1 - other.origin) @ other.ex, (p1 - other.origin) @ other.ey])
-    out = []
-    for level in other.levels:
-        for lo, hi in other.strip_intervals(level):
-            start = (lo, other.end_levels[0].get(level, level) if lo <= other.u0 else level)
-            stop = (hi, other.end_levels[1].get(level, level) if hi >= other.u1 else level)
-            m = np.column_stack([b - a, np.subtract(start, stop)])
-            if abs(np.linalg.det(m)) < 1e-12:
-                continue
-            t, s = np.linalg.solve(m, np.subtract(start, a))
-            span = np.linalg.norm(b - a)
-            if -tol / span <= t <= 1 + tol / span and -1e-9 <= s <= 1 + 1e-9:
-                out.append(round(float(v0 + t * (v1 - v0)), 6))
-    return out
+    starts, stops = _line_ends(other)
+    if not len(starts):
+        return []
+    d, e = b - a, starts - stops  # a + t d = start - s e  (Cramer's rule, every line at once)
+    det = d[0] * e[:, 1] - d[1] * e[:, 0]
+    rhs = starts - a
+    ok = np.abs(det) > 1e-12
+    det = np.where(ok, det, 1.0)
+    t = (rhs[:, 0] * e[:, 1] - rhs[:, 1] * e[:, 0]) / det
+    s = (d[0] * rhs[:, 1] - d[1] * rhs[:, 0]) / det
+    span = np.linalg.norm(d)
+    hit = ok & (t >= -tol / span) & (t <= 1 + tol / span) & (s >= -1e-9) & (s <= 1 + 1e-9)
+    return [round(float(v0 + tt * (v1 - v0)), 6) for tt in t[hit]]
 
 
 def _is_strip(plate):
