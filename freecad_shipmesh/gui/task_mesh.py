@@ -328,6 +328,8 @@ class TaskMeshPanel:
 
     # -- options --------------------------------------------------------------------------------
     def _fill_options(self):
+        from ..core.options import MeshOptions
+
         f = self.form
         opts = preferences.mesh_defaults()
         f.cb_algorithm.addItems(list(preferences.ALGORITHMS))
@@ -339,6 +341,8 @@ class TaskMeshPanel:
         f.cb_recombination.setCurrentIndex(max(f.cb_recombination.findText(opts.recombination),
                                                0))
         f.ck_transfinite.setChecked(bool(opts.transfinite))
+        f.ck_snap_strips.setChecked(bool(opts.snap_strip_corners))
+        self._snap_fraction = opts.snap_strip_corners or MeshOptions().snap_strip_corners
         f.sb_smoothing.setValue(int(opts.smoothing))
         f.sb_time_limit.setValue(preferences.time_limit())
         self._degenerate = (opts.degenerate_angle, opts.degenerate_ratio)
@@ -355,6 +359,7 @@ class TaskMeshPanel:
             algorithm=f.cb_algorithm.currentText(),
             recombination=f.cb_recombination.currentText(),
             transfinite=f.ck_transfinite.isChecked(),
+            snap_strip_corners=self._snap_fraction if f.ck_snap_strips.isChecked() else 0.0,
             smoothing=f.sb_smoothing.value(),
             degenerate_angle=self._degenerate[0],
             degenerate_ratio=self._degenerate[1],

@@ -254,3 +254,20 @@ def test_every_panel_option_reaches_the_worker_unchanged():
         args = pipeline.build_parser().parse_args(
             ["mesh", "in.json", "-o", "out"] + task_mesh.option_arguments(options))
         assert pipeline.options_from_args(args) == options
+
+
+def test_the_web_junction_snapping_can_be_switched_off_in_the_panel(sample_doc):
+    """An idealisation that moves strip corners is on by default and shown as such; unticked,
+    the worker gets --snap-strip-corners 0."""
+    from freecad_shipmesh.core.options import MeshOptions
+
+    panel = open_panel_by_command()
+    try:
+        assert panel.form.ck_snap_strips.isChecked()
+        assert panel.options().snap_strip_corners == MeshOptions().snap_strip_corners
+        panel.form.ck_snap_strips.setChecked(False)
+        assert panel.options().snap_strip_corners == 0.0
+        args = task_mesh.option_arguments(panel.options())
+        assert args[args.index("--snap-strip-corners") + 1] in ("0", "0.0")
+    finally:
+        close_panel(panel)
