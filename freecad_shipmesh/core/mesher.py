@@ -36,6 +36,9 @@ MAPPED_ANGLE_TOLERANCE = 40.0  # degrees off 90 a mapped face's corner may be
 SKEWED_CORNER = 10.0  # degrees off 90 beyond which a mapped grid has no regular quad ...
 SKEWED_ELEMENTS = 3.0  # ... so a plane face this many coarse elements across both ways is
 # meshed free (regular quads inside, the skew left to its boundary): G1 xi 80.0 -> 81.7
+LOOSE_MIN_RATIO = 8.0  # long / short sides from which an over-constrained strip is loose-ended:
+# G2 lambda 97.50 -> 98.02, W1 95.55 -> 95.70 against every such face (3: G2 the same, W1
+# 95.56); G1 (strips 27x or more) the same
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
@@ -260,10 +263,10 @@ def loose_ended(model, candidates, target):
     """The candidates whose one pair of opposite sides is made of more curves than their
     length asks for (junctions of webs of other strip heights meeting a strip's ends: a 112.5
     mm end split at 100 mm needs 2 segments, and a mapped grid would carry them along the
-    whole strip, doubling its elements), with their sides turned so that pair is (1, 3). They
-    keep their long sides' counts matched and their nodes aligned, and are meshed free (the
-    free mesher makes the transition at the ends). Candidates over-constrained both ways stay
-    as they are."""
+    whole strip, doubling its elements), with their sides turned so that pair is (1, 3), when
+    their long sides are LOOSE_MIN_RATIO times their ends or more. They keep their long sides'
+    counts matched and their nodes aligned, and are meshed free (the free mesher makes the
+    transition at the ends). Candidates over-constrained both ways stay as they are."""
     loose = {}
     for s, (corners, sides) in candidates.items():
         over = [len(side) > max(1, round(sum(model.length[c] for c in side)
@@ -272,6 +275,9 @@ def loose_ended(model, candidates, target):
             continue
         if over[0] or over[2]:
             corners, sides = corners[1:] + corners[:1], sides[1:] + sides[:1]
+        lengths = [sum(model.length[c] for c in side) for side in sides]
+        if min(lengths[0], lengths[2]) < LOOSE_MIN_RATIO * max(lengths[1], lengths[3]):
+            continue  # not a long strip: mapped whole, 2 across costs little there
         loose[s] = (corners, sides)
     return loose
 

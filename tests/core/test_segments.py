@@ -61,3 +61,11 @@ def test_a_face_over_constrained_both_ways_stays_mapped_whole():
     both = {1: (corners, [[1], [2, 3], [4], [5]]), 3: (corners, [[21, 22], [2, 3], [21, 22],
                                                                [2, 3]])}
     assert set(mesher.loose_ended(model, both, target)) == {1}
+
+
+def test_a_short_face_with_a_split_end_stays_mapped_whole():
+    """Under LOOSE_MIN_RATIO times as long as its ends, the 2 segments across cost little."""
+    model, candidates = strips()
+    for c in (1, 4):
+        model.length[c] = 600.0
+    assert mesher.loose_ended(model, {1: candidates[1]}, target) == {}
