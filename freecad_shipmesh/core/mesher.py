@@ -41,6 +41,10 @@ LOOSE_MIN_RATIO = 8.0  # long / short sides from which an over-constrained strip
 # 95.56); G1 (strips 27x or more) the same
 MAX_SKEW = 20.0  # degrees of shear a mapped grid may have where its sides' nodes disagree
 MAX_ASPECT = 2.9  # longest / shortest side of a mapped element (class limit: 3)
+ASPECT_FLOOR = 0.25  # a mapped face whose aspect limit would take a curve's elements under
+# this fraction of its size is meshed free: a 1 mm sliver between alignment lines otherwise
+# refined its whole chain (W1 with --align-junctions: 4,067 -> 79,127 segments, 1.7 million
+# elements)
 CORNER_ANGLE = 170.0  # a boundary vertex turning less than this (degrees) is not a corner
 PART_ELEMENTS = 250  # estimated elements Gmsh meshes at once (see mesh_parts)
 
@@ -292,10 +296,20 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=()):
     seg = {c: max(1, int(round(length[c] / size[c]))) for c in size}
     active = dict(mapped)
     pairs = {s: ((0, 2),) if s in loose else ((0, 2), (1, 3)) for s in active}
+    for s, (_, sides) in list(active.items()):  # slivers: no count can satisfy their aspect
+        across = [sum(length[c] for c in side) for side in sides]
+        if s not in loose and any(
+                MAX_ASPECT * 0.5 * (across[(a + 1) % 4] + across[(a + 3) % 4])
+                < ASPECT_FLOOR * min(size[c] for c in sides[a] + sides[a + 2])
+                for a in (0, 1)):
+            del active[s]
     for _ in range(3):
+        thin = set()  # faces whose aspect would need elements under ASPECT_FLOOR of the size
         for _ in range(400):
             changed = False
             for s, (_, sides) in active.items():
+                if s in thin:
+                    continue
                 for a, b in pairs[s]:
                     na = sum(seg[c] for c in sides[a])
                     nb = sum(seg[c] for c in sides[b])
@@ -312,14 +326,17 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=()):
                 dv = (lengths[1] + lengths[3]) / (counts[1] + counts[3])
                 if du > MAX_ASPECT * dv or dv > MAX_ASPECT * du:
                     pair = (0, 2) if du > dv else (1, 3)
-                    for j in pair:
-                        c = max(sides[j], key=lambda c: length[c] / seg[c])
+                    raise_ = [max(sides[j], key=lambda c: length[c] / seg[c]) for j in pair]
+                    if any(length[c] / (seg[c] + 1) < ASPECT_FLOOR * size[c] for c in raise_):
+                        thin.add(s)  # a sliver: meshed free rather than refine its chain
+                        continue
+                    for c in raise_:
                         seg[c] += 1
                     changed = True
             if not changed:
                 break
         broken = [s for s, (_, sides) in active.items()
-                  if any(sum(seg[c] for c in sides[a]) != sum(seg[c] for c in sides[b])
+                  if s in thin or any(sum(seg[c] for c in sides[a]) != sum(seg[c] for c in sides[b])
                          for a, b in pairs[s])
                   or (s not in loose and max_skew is not None
                       and _skew(sides, seg, length) > max_skew)

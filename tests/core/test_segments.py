@@ -69,3 +69,16 @@ def test_a_short_face_with_a_split_end_stays_mapped_whole():
     for c in (1, 4):
         model.length[c] = 600.0
     assert mesher.loose_ended(model, {1: candidates[1]}, target) == {}
+
+
+def test_a_sliver_is_left_free_instead_of_refining_its_neighbours():
+    """A 1 mm wide mapped face beside a 1 m square: its aspect limit would ask 2.9 mm elements
+    along the shared side, and so along the square (W1 with --align-junctions: 1.7 million
+    elements). It is meshed free instead; the square keeps its size."""
+    length = {1: 1000.0, 2: 1000.0, 3: 1000.0, 4: 1000.0, 5: 1.0, 6: 1000.0, 7: 1.0}
+    model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
+    square = ([1, 2, 3, 4], [[1], [2], [3], [4]])
+    sliver = ([2, 5, 6, 7], [[2], [5], [6], [7]])
+    seg, active = mesher.solve_segments(model, {1: square, 2: sliver}, target, None)
+    assert set(active) == {1}
+    assert seg[2] == seg[4] == 7
