@@ -20,8 +20,9 @@ class MeshOptions:
     # line moves onto it (0: off). G1: 12 corners and 8 line ends, lambda 97.5 -> 98.4, tau
     # 2.4 -> 1.8 (0.25: 97.9; 0.5: 98.0, tau 1.5, with corners only); two whole webs, 450 and
     # 400 mm, at a corner: 94.4 -> 99.4
-    align_junctions: bool = False  # split rectangles so opposite sides share T-junctions
-    # (measured worse on G1/G2/W1: the split lines propagate 50 mm flange offsets everywhere)
+    align_junctions: bool = False  # split rectangles so opposite sides share T-junctions:
+    # near the expert's mesh at its count (G1 18,146 elements, lambda 99.0, xi 88.5, tau 1.9;
+    # G2 13,539, 98.1; W1 23,400, 95.6), so not the default (the count is 12,000)
     # Sizing (mm); None: derived from the web heights as DOMAIN.md says
     min_size: float = None
     max_size: float = None
