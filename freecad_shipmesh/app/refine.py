@@ -223,11 +223,9 @@ def snap_strip_ends(splits, fraction, tol, given=None):
     strips. `given`: (a, b, normal) of the strip lines of webs given as strips
     (core.junctions.strip_lines), met the same way. Webs in the order given; a line already
     meeting another's end is left as it is. Returns one repair entry per moved line end."""
-    given_a, given_b, given_normal = given if given is not None else (np.zeros((0, 3)),) * 3
-    if not fraction or fraction <= 0 or not splits or len(splits) + len(given_a) < 2:
+    given = given if given is not None else (np.zeros((0, 3)),) * 3
+    if not fraction or fraction <= 0 or not splits or len(splits) + len(given[0]) < 2:
         return []
-    normals = np.array([np.cross(w.ex, w.ey) for w in splits])
-    origins = np.array([w.origin for w in splits])
     boxes = np.array([[w.origin + u * w.ex + v * w.ey for u in (w.u0, w.u1) for v in (w.v0, w.v1)]
                       for w in splits]).reshape(-1, 4, 3)
     lo, hi = boxes.min(axis=1) - tol, boxes.max(axis=1) + tol
@@ -235,21 +233,20 @@ def snap_strip_ends(splits, fraction, tol, given=None):
     for i, web in enumerate(splits):
         if not web.rectangular:
             continue
+        own = np.cross(web.ex, web.ey)
         wants = ({}, {})  # end -> {level: v it would end at}
         for end, u in enumerate((web.u0, web.u1)):
-            p0, p1 = web.origin + u * web.ex + web.v0 * web.ey, web.origin + u * web.ex + (
-                web.v1 * web.ey)
-            near = np.all((np.minimum(p0, p1) <= hi) & (np.maximum(p0, p1) >= lo), axis=1)
-            in_plane = near & (np.abs(np.einsum("ij,ij->i", p0 - origins, normals)) <= tol) & (
-                np.abs(np.einsum("ij,ij->i", p1 - origins, normals)) <= tol)
-            in_plane[i] = False
-            meets = []  # v along this end where another web's strip line crosses it
-            for k in np.flatnonzero(in_plane):
-                meets += _crossings_of_end(splits[k], p0, p1, web.v0, web.v1, tol)
-            meets += _crossings_of_given(given_a, given_b, given_normal, p0, p1, web, tol)
-            if not meets:
+            p0 = web.origin + u * web.ex + web.v0 * web.ey
+            p1 = p0 + (web.v1 - web.v0) * web.ey
+            near = np.flatnonzero(np.all((np.minimum(p0, p1) <= hi)
+                                         & (np.maximum(p0, p1) >= lo), axis=1))
+            lines = [_strip_segments(splits[k]) for k in near if k != i] + [given]
+            a, b, normal = (np.concatenate([x[j] for x in lines]) for j in range(3))
+            _, t = junctions.crossings(p0, web.ey, -tol, web.v1 - web.v0 + tol, a, b, normal,
+                                       own, tol)
+            if not len(t):
                 continue
-            meets = np.array(sorted(set(meets)))
+            meets = np.unique(np.round(web.v0 + t, 6))  # v where another web's line crosses
             for level in web.levels:
                 k = int(np.argmin(np.abs(meets - level)))
                 if abs(meets[k] - level) <= tol:
@@ -271,7 +268,7 @@ def snap_strip_ends(splits, fraction, tol, given=None):
         web.end_levels = tuple({shifted[web.levels.index(k)]: v for k, v in ends.items()}
                                for ends in web.end_levels)
         web.levels = shifted
-        web.__dict__.pop("_line_ends", None)
+        web.__dict__.pop("_segments", None)
     return moved
 
 
@@ -286,63 +283,23 @@ def _note(moved, web, level, ends):
                                                               + v * web.ey)]})
 
 
-def _crossings_of_given(a, b, normal, p0, p1, web, tol):
-    """v along the end p0 (v0) - p1 (v1) of `web` where the given strip lines a-b (of other
-    webs, in whose plane the end lies) cross it."""
-    if not len(a):
-        return []
-    own = np.cross(web.ex, web.ey)
-    other = np.abs(np.abs(normal @ own) - 1.0) > 1e-6
-    held = (np.abs(np.einsum("ij,ij->i", p0 - a, normal)) <= tol) & (
-        np.abs(np.einsum("ij,ij->i", p1 - a, normal)) <= tol)
-    out = []
-    span = np.linalg.norm(p1 - p0)
-    for k in np.flatnonzero(other & held):
-        m = np.column_stack([p1 - p0, a[k] - b[k]])
-        (t, s), *_ = np.linalg.lstsq(m, a[k] - p0, rcond=None)
-        if not (-tol / span <= t <= 1 + tol / span and -1e-9 <= s <= 1 + 1e-9):
-            continue
-        if np.linalg.norm(p0 + t * (p1 - p0) - (a[k] + s * (b[k] - a[k]))) > tol:
-            continue
-        out.append(round(float(web.v0 + t * (web.v1 - web.v0)), 6))
-    return out
-
-
-def _line_ends(web):
-    """(starts, stops): (u, v) of both ends of every strip line piece of `web` as it stands,
-    kept on the web until snap_strip_ends moves its lines."""
-    cached = web.__dict__.get("_line_ends")
+def _strip_segments(web):
+    """(a, b, normal): the 3D ends of every strip line piece of `web` as it stands (snapped
+    ends included) and its plane's normal, kept on the web until snap_strip_ends moves its
+    lines."""
+    cached = web.__dict__.get("_segments")
     if cached is None:
-        starts, stops = [], []
+        uv = []
         for level in web.levels:
             for lo, hi in web.strip_intervals(level):
-                starts.append((lo, web.end_levels[0].get(level, level) if lo <= web.u0
-                               else level))
-                stops.append((hi, web.end_levels[1].get(level, level) if hi >= web.u1
-                              else level))
-        cached = web._line_ends = (np.array(starts).reshape(-1, 2),
-                                   np.array(stops).reshape(-1, 2))
+                uv.append((lo, web.end_levels[0].get(level, level) if lo <= web.u0 else level,
+                           hi, web.end_levels[1].get(level, level) if hi >= web.u1 else level))
+        uv = np.array(uv, dtype=float).reshape(-1, 4)
+        a = web.origin + uv[:, :1] * web.ex + uv[:, 1:2] * web.ey
+        b = web.origin + uv[:, 2:3] * web.ex + uv[:, 3:] * web.ey
+        normal = np.tile(np.cross(web.ex, web.ey), (len(uv), 1))
+        cached = web._segments = (a, b, normal)
     return cached
-
-
-def _crossings_of_end(other, p0, p1, v0, v1, tol):
-    """v (from p0 = v0 to p1 = v1) where the strip lines of web `other`, whose plane holds
-    the segment p0-p1, cross it: at their ends as they stand (snapped or not) or along them."""
-    a = np.array([(p0 - other.origin) @ other.ex, (p0 - other.origin) @ other.ey])
-    b = np.array([(p1 - other.origin) @ other.ex, (p1 - other.origin) @ other.ey])
-    starts, stops = _line_ends(other)
-    if not len(starts):
-        return []
-    d, e = b - a, starts - stops  # a + t d = start - s e  (Cramer's rule, every line at once)
-    det = d[0] * e[:, 1] - d[1] * e[:, 0]
-    rhs = starts - a
-    ok = np.abs(det) > 1e-12
-    det = np.where(ok, det, 1.0)
-    t = (rhs[:, 0] * e[:, 1] - rhs[:, 1] * e[:, 0]) / det
-    s = (d[0] * rhs[:, 1] - d[1] * rhs[:, 0]) / det
-    span = np.linalg.norm(d)
-    hit = ok & (t >= -tol / span) & (t <= 1 + tol / span) & (s >= -1e-9) & (s <= 1 + 1e-9)
-    return [round(float(v0 + tt * (v1 - v0)), 6) for tt in t[hit]]
 
 
 def _is_strip(plate):

@@ -34,7 +34,7 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
     met first (nearest, then by id) moves and the other stays."""
     if not fraction or fraction <= 0:
         return dictionary, []
-    tol = tol_of(dictionary, tolerance)
+    tol = _tol(dictionary, tolerance)
     points = dictionary.points
     normal, shared = _strip_edges(dictionary, tol)
     if not shared:
@@ -43,10 +43,7 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
     users.update(e for r in dictionary.rods.values() for e in r.ends)
     response = np.array(list(dictionary.response_points.values()), dtype=float).reshape(-1, 3)
 
-    lines = sorted(shared, key=sorted)
-    a = np.array([points[sorted(e)[0]] for e in lines], dtype=float)
-    b = np.array([points[sorted(e)[1]] for e in lines], dtype=float)
-    line_normal = np.array([normal[shared[e][0]] for e in lines])
+    lines, (a, b, line_normal) = _line_arrays(points, normal, shared)
     moves = []
     for e, pair in sorted(shared.items(), key=lambda item: sorted(item[0])):
         for q in sorted(e):
@@ -65,8 +62,9 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
             if abs(direction @ _unit(ends[1]) + 1.0) > 1e-6:
                 continue  # not on a straight web end
             limit = fraction * min(np.linalg.norm(v) for v in ends)
-            candidates = _meeting(points[q], direction, a, b, line_normal,
-                                  normal[pair[0]], tol, limit)
+            hits, ts = crossings(points[q], direction, -limit, limit, a, b, line_normal,
+                                 normal[pair[0]], tol)
+            candidates = [(int(k), float(t)) for k, t in zip(hits, ts) if 1e-9 < abs(t) < limit]
             if candidates:
                 k, t = min(candidates, key=lambda kt: (abs(kt[1]), kt[0]))
                 moves.append((abs(t), q, points[q] + t * direction, shared[lines[k]], pair))
@@ -91,12 +89,16 @@ def strip_lines(dictionary, tolerance=None):
     """(a, b, normal): the sides two coplanar web strips of the dictionary share (the strip
     lines of webs given as strips; strips a web given whole covers are left out: the
     refinement draws that web's own), as arrays of end points and their web's unit normal."""
-    normal, shared = _strip_edges(dictionary, tol_of(dictionary, tolerance))
+    normal, shared = _strip_edges(dictionary, _tol(dictionary, tolerance))
+    return _line_arrays(dictionary.points, normal, shared)[1]
+
+
+def _line_arrays(points, normal, shared):
+    """The shared sides in a fixed order, and (a, b, normal) arrays of them."""
     lines = sorted(shared, key=sorted)
-    points = dictionary.points
     a = np.array([points[sorted(e)[0]] for e in lines], dtype=float).reshape(-1, 3)
     b = np.array([points[sorted(e)[1]] for e in lines], dtype=float).reshape(-1, 3)
-    return a, b, np.array([normal[shared[e][0]] for e in lines]).reshape(-1, 3)
+    return lines, (a, b, np.array([normal[shared[e][0]] for e in lines]).reshape(-1, 3))
 
 
 def _strip_edges(dictionary, tol):
@@ -110,12 +112,8 @@ def _strip_edges(dictionary, tol):
               for p in dictionary.plates.values() if p.kind == "web" and p.strip_of is None
               and len(p.corners) == 4 and all(c in points for c in p.corners)]
     strips = [p for p in strips if not _covered(p, points, wholes, tol)]
-    normal = {}
-    for p in strips:
-        xyz = np.array([points[c] for c in p.corners], dtype=float)
-        n = np.cross(xyz[2] - xyz[0], xyz[3] - xyz[1])
-        if np.linalg.norm(n) > 0:
-            normal[p.id] = n / np.linalg.norm(n)
+    normal = {p.id: n for p in strips
+              for n in (_quad_normal(np.array([points[c] for c in p.corners])),) if n is not None}
     owners = collections.defaultdict(list)
     for p in strips:
         if p.id in normal:
@@ -126,7 +124,14 @@ def _strip_edges(dictionary, tol):
     return normal, shared
 
 
-def tol_of(dictionary, tolerance):
+def _quad_normal(xyz):
+    """Unit normal of a 4-corner outline (from its diagonals), None when it has no area."""
+    n = np.cross(xyz[2] - xyz[0], xyz[3] - xyz[1])
+    length = np.linalg.norm(n)
+    return n / length if length > 0 else None
+
+
+def _tol(dictionary, tolerance):
     return max(dictionary.tolerance if tolerance is None else tolerance, 1e-6)
 
 
@@ -136,10 +141,9 @@ def _covered(strip, points, wholes, tol):
     their corners are the whole web's strip levels, not to be moved."""
     xyz = np.array([points[c] for c in strip.corners], dtype=float)
     for whole in wholes:
-        n = np.cross(whole[2] - whole[0], whole[3] - whole[1])
-        if not np.linalg.norm(n):
+        n = _quad_normal(whole)
+        if n is None:
             continue
-        n = n / np.linalg.norm(n)
         if np.max(np.abs((xyz - whole[0]) @ n)) > tol:
             continue
         if np.all((xyz >= whole.min(axis=0) - tol) & (xyz <= whole.max(axis=0) + tol)):
@@ -147,18 +151,24 @@ def _covered(strip, points, wholes, tol):
     return False
 
 
-def _meeting(q, direction, a, b, line_normal, own_normal, tol, limit):
-    """[(line index, t)]: the strip lines (segments a-b of webs not coplanar with this one, in
-    whose plane q lies) that the line q + t * direction meets within |t| < limit."""
-    other_plane = np.abs(np.abs(line_normal @ own_normal) - 1.0) > 1e-6
-    in_plane = np.abs(np.einsum("ij,ij->i", q - a, line_normal)) <= tol
-    out = []
-    for k in np.flatnonzero(other_plane & in_plane):
-        m = np.column_stack([direction, a[k] - b[k]])
-        (t, s), *_ = np.linalg.lstsq(m, a[k] - q, rcond=None)
-        if not -1e-9 <= s <= 1.0 + 1e-9 or not 1e-9 < abs(t) < limit:
-            continue
-        if np.linalg.norm(q + t * direction - (a[k] + s * (b[k] - a[k]))) > tol:
-            continue
-        out.append((int(k), float(t)))
-    return out
+def crossings(origin, direction, t_lo, t_hi, a, b, normal, own_normal, tol):
+    """(indices, t): the segments a[k]-b[k] of webs in other planes than `own_normal` whose
+    plane (normal[k]) holds `origin`, that the line origin + t * direction (a unit vector)
+    crosses within tol, for t_lo <= t <= t_hi. Every segment at once (the 2 x 2 normal
+    equations of the closest points); used for web strip corners here and for the ends of
+    the strip lines the refinement draws (app.refine.snap_strip_ends)."""
+    a, b, normal = (np.asarray(x, dtype=float).reshape(-1, 3) for x in (a, b, normal))
+    if not len(a):
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    e, r = b - a, a - origin
+    de, ee = e @ direction, np.einsum("ij,ij->i", e, e)
+    det = ee - de * de  # direction is a unit vector
+    ok = (np.abs(np.abs(normal @ own_normal) - 1.0) > 1e-6) & (
+        np.abs(np.einsum("ij,ij->i", -r, normal)) <= tol) & (det > 1e-12 * np.maximum(ee, 1e-300))
+    det = np.where(ok, det, 1.0)
+    dr, er = r @ direction, np.einsum("ij,ij->i", e, r)
+    t = (ee * dr - de * er) / det
+    s = (de * dr - er) / det
+    gap = np.linalg.norm(origin + t[:, None] * direction - (a + s[:, None] * e), axis=1)
+    hit = ok & (s >= -1e-9) & (s <= 1.0 + 1e-9) & (t >= t_lo) & (t <= t_hi) & (gap <= tol)
+    return np.flatnonzero(hit), t[hit]

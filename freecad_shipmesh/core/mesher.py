@@ -121,8 +121,6 @@ class Model:
                               for i in range(len(s_perm))}
         self.curve_rod = {int(self.curves[c_perm[i]]): refined.edge_rod[i]
                           for i in range(len(c_perm))}
-        self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
-                           for i in range(len(c_perm))}
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
