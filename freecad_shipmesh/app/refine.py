@@ -6,6 +6,7 @@ Provenance comes from the fuse's own history (the pieces of each input), never f
 guesses: each result face knows its plate, each result edge its rod or its role.
 """
 
+import math
 import time
 
 import numpy as np
@@ -20,7 +21,9 @@ import Part  # noqa: E402
 from ..core import bounds  # noqa: E402
 from ..core import forked  # noqa: E402
 from ..core import junctions  # noqa: E402
+from ..core import rings  # noqa: E402
 from ..core.dictionary import DictionaryError  # noqa: E402
+from ..core.dictionary import ParametricOpening  # noqa: E402
 from ..core.dictionary import frame_of  # noqa: E402
 from ..core.options import MeshOptions  # noqa: E402
 from ..core.refined import RefinedStructure  # noqa: E402
@@ -56,9 +59,10 @@ class WebSplit:
     """The lines that split one web: strip lines along its length and virtual stiffeners across
     it beside each opening. Built in the web's own frame (u along its length, v across)."""
 
-    def __init__(self, dictionary, plate, strips, covered_by=(), points=None):
+    def __init__(self, dictionary, plate, strips, covered_by=(), points=None, rings=False):
         """`points`: the dictionary's points as one (N, 3) array, when the caller has it (one
-        array for every web, not one a web)."""
+        array for every web, not one a web). `rings`: lay structured rings round its
+        openings where they fit (MeshOptions.opening_rings)."""
         corners = dictionary.corner_array(plate)
         origin, ex, ey = frame_of(corners)
         uv = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
@@ -73,6 +77,9 @@ class WebSplit:
         self.rectangular = self._is_box(uv)
         self.corner_uv = uv
         self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
+        self.ring_openings = ([self._ring_opening(dictionary, plate, o) for o in plate.openings]
+                              if rings else [])
+        self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
         self.crossings = self._crossings(dictionary, points)
         self.plate_id = plate.id
@@ -166,11 +173,51 @@ class WebSplit:
         v = (pts - self.origin) @ self.ey
         return u.min(), u.max(), v.min(), v.max()
 
+    def _ring_opening(self, dictionary, plate, opening):
+        """core.rings.RingOpening of a parametric opening in this web's frame, else None."""
+        if not isinstance(opening, ParametricOpening):
+            return None
+        origin, fx, fy = dictionary.plate_frame(plate)
+        a, b, r = opening.sides()
+        phi = math.radians(opening.phi)
+        centre = origin + opening.x * fx + opening.y * fy - self.origin
+        axis = math.cos(phi) * fx + math.sin(phi) * fy
+        return rings.ring_opening((float(centre @ self.ex), float(centre @ self.ey)),
+                                  (float(axis @ self.ex), float(axis @ self.ey)), a, b, r)
+
+    @property
+    def rings(self):
+        """core.rings.Ring per opening when every opening of this web takes a structured ring
+        (a rectangular web, strip lines straight), else None: the web is then cut round its
+        openings by the band rule (virtual stiffeners one strip width beside)."""
+        if "_rings" not in self.__dict__:
+            self._rings = None
+            if self.ring_openings and self.rectangular and not any(self.end_levels):
+                self._rings = rings.layout(
+                    self.ring_openings, (self.u0, self.u1, self.v0, self.v1), self.levels,
+                    self.crossings, self.strip_width, self.tolerance)
+        return self._rings
+
+    def forget_layout(self):
+        """Drop what was worked out from the strip lines (they moved)."""
+        for key in ("_rings", "_intervals", "_segments"):
+            self.__dict__.pop(key, None)
+
     def virtual_positions(self):
         """u of each virtual stiffener: one strip width beside each opening, merged when close,
         dropped where it would cross another opening or lie on the web's end, and left out
-        where a line across the web exists already (a crossing plate) close by."""
+        where a line across the web exists already (a crossing plate) close by. A web whose
+        openings take rings has its box sides instead (ring_lines)."""
+        if self.rings is not None:
+            return []
         return [u for u, existing in self._band_edges() if not existing]
+
+    def ring_lines(self):
+        """(role, (ua, va), (ub, vb)) of the rings' box sides, tops and diagonals."""
+        if self.rings is None:
+            return []
+        return rings.box_lines(self.rings, (self.u0, self.u1, self.v0, self.v1), self.levels,
+                               self.crossings, self.tolerance)
 
     def _band_edges(self):
         """(u, exists already) of every line across the web that bounds an opening's band."""
@@ -210,6 +257,9 @@ class WebSplit:
         return cache[level]
 
     def _strip_intervals(self, level):
+        if self.rings is not None:
+            return self._cut(level, rings.cut_levels(self.rings, [level], self.tolerance)
+                             .get(level, []))
         clear = CONFLICT_FRACTION * self.strip_width
         edges = sorted(u for u, _ in self._band_edges())
         blocked = []
@@ -218,7 +268,11 @@ class WebSplit:
                 left = max([u for u in edges if u <= umin] or [self.u0])
                 right = min([u for u in edges if u >= umax] or [self.u1])
                 blocked.append((left, right))
-        blocked.sort()
+        return self._cut(level, blocked)
+
+    def _cut(self, level, blocked):
+        """u intervals of the web's length less the `blocked` ones."""
+        blocked = sorted(blocked)
         intervals, start = [], self.u0
         for b0, b1 in blocked:
             if b0 > start:
@@ -242,6 +296,8 @@ class WebSplit:
         for u in self.virtual_positions():
             out.append(("virtual", Part.LineSegment(self.point(u, self.v0),
                                                     self.point(u, self.v1)).toShape()))
+        for role, a, b in self.ring_lines():
+            out.append((role, Part.LineSegment(self.point(*a), self.point(*b)).toShape()))
         if self.rectangular:
             return out
         clipped = []
@@ -304,7 +360,7 @@ def snap_strip_ends(splits, fraction, tol, given=None):
         web.end_levels = tuple({shifted[web.levels.index(k)]: v for k, v in ends.items()}
                                for ends in web.end_levels)
         web.levels = shifted
-        web.__dict__.pop("_segments", None)
+        web.forget_layout()
     return moved
 
 
@@ -562,12 +618,14 @@ def _split_webs(dictionary, options, out):
         plate = dictionary.plates[pid]
         if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
             continue
-        split = WebSplit(dictionary, plate, options.web_strips, points=points)
+        split = WebSplit(dictionary, plate, options.web_strips, points=points,
+                         rings=options.opening_rings)
         found = {p.id for group, corners in by_count.values()
                  for p, inside in zip(group, split.covering(corners, out.tolerance)) if inside}
         covered = [p for p in strips if p.id in found and p.id not in out.replaced]
         if covered:
             split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered,
+                             rings=options.opening_rings,
                              points=points)
             out.replaced.update(split.replaced)
         out.webs[pid] = split

@@ -112,6 +112,8 @@ def align_nodes(model, mapped, seg, loose=()):
         index[c] = len(u)
         u.extend(((t[order] - lo[0]) / (hi[0] - lo[0])).tolist())
     u = np.array(u)
+    if not len(u):  # every mapped curve one segment long: no inner node to align
+        return {}
     # a slot per node along each side of each mapped face: (node index, or -1 for a vertex,
     # side length, offset of its curve, curve length, forward?, a vertex's fixed fraction)
     pair_a, pair_b, pair_weight, slot_info = [], [], [], []

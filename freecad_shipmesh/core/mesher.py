@@ -119,6 +119,9 @@ class Model:
                               for i in range(len(s_perm))}
         self.curve_rod = {int(self.curves[c_perm[i]]): refined.edge_rod[i]
                           for i in range(len(c_perm))}
+        self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
+                           for i in range(len(c_perm))}
+        self.ring_depth = {}  # ring block -> {side index of each diagonal: the ring's depth}
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
@@ -196,6 +199,9 @@ class Model:
         signed = self.surface_curves[s]  # in loop order: a face with a hole fails the chain
         if len(signed) < 4 or self.embedded[s]:  # test below (its loops do not join)
             return None
+        diagonals = [k for k, c in enumerate(signed) if self.curve_role.get(abs(c)) == "ring"]
+        if len(diagonals) == 2:
+            return self._ring_block(s, signed, diagonals)
         if any(not self.straight.get(abs(c), False) for c in signed) and (
                 len(signed) != 4 or gmsh.model.getType(2, s) == "Plane"):
             return None  # a curved 4-sided face (a bilge) is mapped side by side
@@ -232,6 +238,73 @@ class Model:
             return None
         self.face_rule[s] = "mapped"
         return [starts[i] for i in corners], sides
+
+
+    def _loop(self, signed):
+        """(start, end) vertex of each curve of a loop in its order, or None where the curves
+        do not join into one loop."""
+        n = len(signed)
+        starts, ends = [], []
+        for c in signed:
+            ce = self.curve_ends[abs(c)]
+            if len(ce) != 2:
+                return None
+            starts.append(ce[0] if c > 0 else ce[1])
+            ends.append(ce[1] if c > 0 else ce[0])
+        if any(ends[i] != starts[(i + 1) % n] for i in range(n)):
+            return None
+        return starts, ends
+
+    def _ring_block(self, s, signed, diagonals):
+        """A block of an opening's ring (core.rings): its corners are the ends of its two
+        diagonals, whatever its sides' shape (a box side, an arc of the outline). Records the
+        ring's depth (the least distance between box side and outline, which the diagonals'
+        length overstates) for the aspect rule."""
+        loop = self._loop(signed)
+        n = len(signed)
+        corners = sorted({k for d in diagonals for k in (d, (d + 1) % n)})
+        if loop is None or len(corners) != 4:
+            return None
+        starts = loop[0]
+        sides = []
+        for k in range(4):
+            i0, i1 = corners[k], corners[(k + 1) % 4]
+            sides.append([abs(signed[(i0 + j) % n]) for j in range((i1 - i0) % n)])
+        across = [k for k, side in enumerate(sides)
+                  if len(side) == 1 and self.curve_role.get(side[0]) == "ring"]
+        if len(across) != 2 or abs(across[0] - across[1]) != 2:
+            return None
+        others = sorted((sides[k] for k in range(4) if k not in across), key=self._bend)
+        depth = self._gap(others[1], others[0])
+        self.ring_depth[s] = {k: depth for k in across}
+        self.face_rule[s] = "ring"
+        return [starts[i] for i in corners], sides
+
+    def _ends(self, side):
+        """The two vertices a side's chain of curves runs between."""
+        counts = collections.Counter(p for c in side for p in self.curve_ends[c])
+        ends = [p for p, k in counts.items() if k == 1]
+        return ends if len(ends) == 2 else list(self.curve_ends[side[0]])
+
+    def _bend(self, side):
+        """How far a side is from straight: its length over its chord, less 1 (0: the box's
+        side, a straight line)."""
+        a, b = (self.points[p] for p in self._ends(side))
+        chord = float(np.linalg.norm(b - a))
+        return sum(self.length[c] for c in side) / max(chord, 1e-12) - 1.0
+
+    def _gap(self, side, line):
+        """Least distance from points along the curves of `side` to the straight line through
+        the ends of side `line`."""
+        a, b = (self.points[p] for p in self._ends(line))
+        axis = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+        pts = []
+        for c in side:
+            lo, hi = gmsh.model.getParametrizationBounds(1, c)
+            t = np.linspace(lo[0], hi[0], 9)
+            pts.append(np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3))
+        rel = np.vstack(pts) - a
+        return float(np.min(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
 
 
 def embed_response_points(model, refined):
@@ -297,6 +370,7 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
     slivers and faces whose constraints cannot be met within the iteration budget. `reasons`,
     when given, receives {face: face rule} for every face that stopped being mapped."""
     length = model.length
+    spans = getattr(model, "ring_depth", {})
     reasons = {} if reasons is None else reasons
     size = {int(c): target(int(c)) for c in model.curves}
     floor = {c: sizing.floor_of(target, c) for c in size}
@@ -343,14 +417,19 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
                         changed = True
                 if s in loose or s in broken:
                     continue
-                lengths = sizing.side_lengths(length, sides)
+                lengths = sizing.side_lengths(length, sides, spans.get(s))
                 counts = [sum(seg[c] for c in side) for side in sides]
-                du = (lengths[0] + lengths[2]) / (counts[0] + counts[2])
-                dv = (lengths[1] + lengths[3]) / (counts[1] + counts[3])
+                if s in spans:  # a ring block: its box side is longer than its outline
+                    du = max(lengths[0] / counts[0], lengths[2] / counts[2])
+                    dv = max(lengths[1] / counts[1], lengths[3] / counts[3])
+                else:
+                    du = (lengths[0] + lengths[2]) / (counts[0] + counts[2])
+                    dv = (lengths[1] + lengths[3]) / (counts[1] + counts[3])
                 if du > MAX_ASPECT * dv or dv > MAX_ASPECT * du:
                     pair = (0, 2) if du > dv else (1, 3)
                     longest = [max(sides[j], key=lambda c: length[c] / seg[c]) for j in pair]
-                    if not all(raise_(c) for c in longest):
+                    # a ring block lies in its opening's neighbourhood (its depth across)
+                    if not all(raise_(c, 0.0 if s in spans else None) for c in longest):
                         broken[s] = "chain"
                         continue
                     changed = True
@@ -362,9 +441,11 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
             if any(sum(seg[c] for c in sides[a]) != sum(seg[c] for c in sides[b])
                    for a, b in pairs[s]):
                 broken[s] = "unmatched"
-            elif s not in loose and max_skew is not None and _skew(sides, seg, length) > max_skew:
+            elif (s not in loose and s not in spans and max_skew is not None
+                  and _skew(sides, seg, length) > max_skew):
                 broken[s] = "sheared"
-            elif s not in loose and _aspect(sides, seg, length) > MAX_ASPECT * 1.01:
+            elif s not in loose and _aspect(sides, seg, length, spans.get(s)) > (
+                    MAX_ASPECT * 1.01):
                 broken[s] = "aspect"
         if not broken:
             break
@@ -385,10 +466,11 @@ def face_rule_counts(model):
     return {"faces": dict(total), "plates": plates}
 
 
-def _aspect(sides, seg, length):
+def _aspect(sides, seg, length, span=None):
     """Largest element aspect of a mapped grid: each side's own spacing against the spacing
     of the sides it meets (a trapezoid's short side makes thinner elements than the mean)."""
-    spacing = [sum(length[c] for c in side) / sum(seg[c] for c in side) for side in sides]
+    spacing = [total / sum(seg[c] for c in side)
+               for total, side in zip(sizing.side_lengths(length, sides, span), sides)]
     return max(max(spacing[k], spacing[(k + 1) % 4]) / min(spacing[k], spacing[(k + 1) % 4])
                for k in range(4))
 
@@ -951,7 +1033,7 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     candidates = dict(candidates)
     loose = loose_ended(model, candidates, sizes) if options.loose_strip_ends else {}
     candidates.update(loose)
-    sizing.narrow_faces(sizes, model.length, candidates, loose)
+    sizing.narrow_faces(sizes, model.length, candidates, loose, model.ring_depth)
     reasons = {}
     seg, mapped = solve_segments(model, candidates, sizes,
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)

@@ -173,6 +173,12 @@ class MeshOptions:
         "split rectangles so opposite sides share T-junctions")
     # near the expert's mesh at its count (G1 18,146 elements, lambda 99.0, xi 88.5, tau 1.9;
     # G2 13,539, 98.1; W1 23,400, 95.6), so not the default (the count is 12,000)
+    opening_rings: bool = _option(
+        False, "--opening-rings", SWITCH,
+        "structured rings round web openings: a box of 4 mapped blocks with 45 degree "
+        "diagonals (core.rings, docs/SIZING.md section 7)")
+    # the bundled sample at 8k: lambda 79.8 -> 93.2 but 4,594 -> 8,109 elements (density 0.81
+    # -> 1.43); G2 98.2 -> 98.0; the corpus CI seeds -1.5 to +0.5: not yet the default
     # Sizing (mm); None: derived from the web heights as DOMAIN.md says
     min_size: float = _option(
         None, "--min-size", _number(0.0, 1e5, open_low=True, optional=True),

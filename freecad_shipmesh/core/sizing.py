@@ -40,6 +40,7 @@ SLIVER_WIDTH = 0.05  # of the minimum size: a face narrower than this is a geome
 
 FACE_RULES = {
     "mapped": "a mapped grid: 4 straight sides meeting near square, counts agreed",
+    "ring": "a mapped block of an opening's ring (core.rings): box side, diagonals, outline",
     "loose-ended": "a long strip whose ends carry junctions: long sides matched, meshed free",
     "not rectangular": "not 4 straight sides near square (openings, triangles, curved faces)",
     "response point": "holds a response point, which must be a node inside it",
@@ -88,15 +89,20 @@ def floor_of(target, c):
     return floor(c) if floor is not None else target(c) / GRADING
 
 
-def side_lengths(length, sides):
-    return [sum(length[c] for c in side) for side in sides]
+def side_lengths(length, sides, span=None):
+    """Each side's length; `span` ({side index: length}) replaces some: a ring block's
+    diagonals span its depth, not their own length (mesher.Model.ring_depth)."""
+    out = [sum(length[c] for c in side) for side in sides]
+    for k, value in (span or {}).items():
+        out[k] = value
+    return out
 
 
-def across_spacing(length, sides, target, pair):
+def across_spacing(length, sides, target, pair, span=None):
     """Spacing across a mapped face in the direction of sides `pair` ((0, 2) or (1, 3)): the
     mean length of the other two sides over the count their own sizes ask for."""
     other = (1, 3) if pair == (0, 2) else (0, 2)
-    lengths = side_lengths(length, sides)
+    lengths = side_lengths(length, sides, span)
     span = 0.5 * (lengths[other[0]] + lengths[other[1]])
     size = min(target(c) for j in other for c in sides[j])
     return span / max(1, int(round(span / size)))
@@ -125,16 +131,18 @@ def curve_sizes(curves, straight, radius, fine, coarse, strip_curves=(), opening
     return CurveSizes(size, rule, fine, coarse)
 
 
-def narrow_faces(sizes, length, candidates, loose=()):
+def narrow_faces(sizes, length, candidates, loose=(), spans=None):
     """Rule 4: the long sides of each narrow mapped candidate take MAX_ASPECT times its
-    spacing across. Slivers and loose-ended faces (their ends left to the free mesher) are left
-    out. Returns the faces that lowered a size."""
+    spacing across (a ring block's across its depth: `spans`, {face: side_lengths' span}).
+    Slivers and loose-ended faces (their ends left to the free mesher) are left out. Returns
+    the faces that lowered a size."""
     lowered = set()
+    spans = spans or {}
     for s, (_, sides) in candidates.items():
         if s in loose or is_sliver(length, sides, sizes.fine):
             continue
         for pair in ((0, 2), (1, 3)):
-            limit = MAX_ASPECT * across_spacing(length, sides, sizes, pair)
+            limit = MAX_ASPECT * across_spacing(length, sides, sizes, pair, spans.get(s))
             for c in sides[pair[0]] + sides[pair[1]]:
                 if limit < sizes(c):
                     sizes.lower(c, limit, "narrow face")
