@@ -244,7 +244,8 @@ def test_every_panel_option_reaches_the_worker_unchanged():
                          align_nodes=False, recombination_fallback=False, time_limit=300.0,
                          reuse_congruent=False, loose_strip_ends=False,
                          virtual_stiffeners=False,
-                         align_junctions=True, render=False, formats=("msh", "bdf"),
+                         align_junctions=True, opening_rings=True, render=False,
+                         formats=("msh", "bdf"),
                          opening_segments=6, snap_strip_corners=0.2, max_elements=1000,
                          default_thickness=12.0, default_profile="HP200x10")
     default = MeshOptions()
