@@ -122,6 +122,7 @@ class Model:
         self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
                            for i in range(len(c_perm))}
         self.ring_depth = {}  # ring block -> {side index of each diagonal: the ring's depth}
+        self.ring_sides = {}  # ring block -> (box side, outline side, their vertices in order)
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
@@ -274,11 +275,29 @@ class Model:
                   if len(side) == 1 and self.curve_role.get(side[0]) == "ring"]
         if len(across) != 2 or abs(across[0] - across[1]) != 2:
             return None
-        others = sorted((sides[k] for k in range(4) if k not in across), key=self._bend)
-        depth = self._gap(others[1], others[0])
+        box, outline = sorted((k for k in range(4) if k not in across),
+                              key=lambda k: self._bend(sides[k]))
+        depth = self._gap(sides[outline], sides[box])
         self.ring_depth[s] = {k: depth for k in across}
+        vertices = [[starts[(corners[k] + j) % n] for j in range(len(sides[k]))]
+                    + [starts[corners[(k + 1) % 4]]] for k in range(4)]
+        self.ring_sides[s] = (box, outline, self._shares(vertices[box], vertices[outline]))
         self.face_rule[s] = "ring"
         return [starts[i] for i in corners], sides
+
+    def _shares(self, box_vertices, outline_vertices):
+        """The part of the box side each curve of the outline side faces, in the outline's
+        order: an outline vertex faces its orthogonal projection on the box side, the
+        outline's ends the box corners across the diagonals (the first faces the box side's
+        last vertex)."""
+        a, b = (self.points[v] for v in (box_vertices[0], box_vertices[-1]))
+        span = float(np.linalg.norm(b - a))
+        axis = (b - a) / span
+        inner = [1.0 - float((self.points[v] - a) @ axis) / span
+                 for v in outline_vertices[1:-1]]
+        breaks = np.clip(np.array([0.0] + inner + [1.0]), 0.0, 1.0)
+        shares = np.maximum(np.diff(breaks), 1e-6)
+        return shares / shares.sum()
 
     def _ends(self, side):
         """The two vertices a side's chain of curves runs between."""
@@ -305,6 +324,33 @@ class Model:
             pts.append(np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3))
         rel = np.vstack(pts) - a
         return float(np.min(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
+
+
+def ring_counts(shares, total):
+    """`total` segments shared as `shares` (largest remainders, at least 1 each)."""
+    want = total * np.asarray(shares)
+    counts = np.maximum(1, np.floor(want)).astype(int)
+    for k in np.argsort(-(want - counts))[:max(0, total - int(counts.sum()))]:
+        counts[k] += 1
+    while counts.sum() > total and counts.max() > 1:  # the floors of 1 took too many
+        counts[int(np.argmax(np.where(counts > 1, counts - want, -np.inf)))] -= 1
+    return counts
+
+
+def balance_rings(model, mapped, seg):
+    """Share each ring block's outline count among its curves (a slot's arc, straight side,
+    arc) as the box side they face shares its length (Model._shares): the grid lines then run
+    across the ring instead of slanting (a slot's top at 2, 2, 1 segments: corner elements at
+    44.6 and 135.4 deg). The outline's curves bound no other meshed face, so nothing else
+    changes. The side's total stays: a slot's 110 mm straight side may get 1 segment of a 30
+    mm deep ring (edge ratio 0.3), where one more would carry finer spacing up the web."""
+    for s, (_, outline, shares) in model.ring_sides.items():
+        sides = mapped.get(s, (None, None))[1]
+        if sides is None or len(sides[outline]) < 2:
+            continue
+        counts = ring_counts(shares, sum(seg[c] for c in sides[outline]))
+        for c, count in zip(sides[outline], counts):
+            seg[c] = int(count)
 
 
 def embed_response_points(model, refined):
@@ -1029,7 +1075,8 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
         if strip_sizing and model.surface_plate[int(s)] in refined.split_webs:
             web_curves.update(abs(c) for c in model.surface_curves[int(s)])
     sizes = sizing.curve_sizes(model.curves, model.straight, model.radius, fine, coarse,
-                               web_curves if strip_sizing else (), options.opening_segments)
+                               web_curves if strip_sizing else (), options.opening_segments,
+                               [c for c, role in model.curve_role.items() if role == "ring"])
     candidates = dict(candidates)
     loose = loose_ended(model, candidates, sizes) if options.loose_strip_ends else {}
     candidates.update(loose)
@@ -1038,6 +1085,7 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     seg, mapped = solve_segments(model, candidates, sizes,
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)
     info["curve_sizes"] = sizes.counts()
+    balance_rings(model, mapped, seg)
     flips = 0
     if recombination is not None:
         flips = fix_parity(model, seg, mapped)  # loose-ended faces count as mapped: their
@@ -1049,7 +1097,8 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
         gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
     gmsh.model.mesh.generate(1)
     if options.align_nodes and mapped:
-        residual = align_nodes(model, mapped, seg, loose)
+        residual = align_nodes(model, {s: face for s, face in mapped.items()
+                                       if s not in model.ring_sides}, seg, loose)
         sheared = [s for s, angle in residual.items() if angle > ALIGN_MAX_SKEW]
         for s in sheared:
             del mapped[s]

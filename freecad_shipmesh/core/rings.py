@@ -1,30 +1,34 @@
 """Structured rings round web openings (an O-grid), laid out in the web's own frame.
 
 A class expert meshes round an opening in a web with a box of four mapped blocks: the box's sides
-are the web's strip lines and two virtual stiffeners, and four diagonals join the box's corners to
-the opening's outline. Every block then has four corners and the free mesher's irregular ring
-(lambda 65 on the bundled sample's webs) is gone. docs/SIZING.md section 7 states the rules and
-what they measure (an option, off by default: MeshOptions.opening_rings).
+are lines the web has anyway (its edges, its strip lines, its ends, the plates crossing it) or
+virtual stiffeners, and four diagonals join the box's corners to the opening's outline. Every
+block then has four corners, and the free mesher's irregular ring (lambda 60 on the bundled
+sample's web) is gone. docs/SIZING.md section 7 states the rules and what they measure (an
+option, off by default: MeshOptions.opening_rings).
 
 The layout is plain 2D geometry in the web frame (u along the web, v across it): no FreeCAD here.
 The refinement (app.refine.WebSplit) turns it into lines; the mesher finds the blocks by their two
 diagonals (edge role ``ring``).
 
-Why the box is the outline offset by one depth d all round: a box corner's 90 degrees is shared by
-two blocks, and both corner elements stay within the class limit (45 degrees) only if the diagonal
-halves it. The diagonal from a box corner at 45 degrees then runs through the centre of the
-opening's corner arc and meets the arc square (or meets a rectangle's corner).
+Why the diagonals leave the box corners at 45 degrees: a box corner's 90 degrees is shared by two
+blocks, and both corner elements stay within the class limit (45 degrees) only if the diagonal
+halves it. Each diagonal is that 45 degree ray cast from its corner to the outline; it must meet
+the outline near square (MAX_INCIDENCE) on the corner of the opening it faces.
 """
 
 import dataclasses
 import math
 
-RING_MIN_DEPTH = 0.15  # of the strip width: a ring shallower than this is no ring (the bundled
-# sample's 240 mm hole in 150 mm strips leaves 30 mm = 0.2 to its strip lines)
-RING_MARGIN = 0.5  # of the strip width: a box side is on a line (a strip line, the web's end, a
-# crossing plate, a neighbour's box) or this far from it at least: no sliver column beside a box
+RING_MIN_DEPTH = 0.15  # of the strip width: a strip line nearer the opening than this is cut
+# round the box and the next line (or the web's edge) bounds it. The bundled sample's 240 mm hole
+# leaves 30 mm (0.2) to its 150 mm strips' lines: its box is the two inner strips, as the paper
+# asks. At 0.5 the box took the whole web height there: 68 elements against 156 on its web, but
+# lambda 90.6 against 97.4 and xi 4 against 56 (long diagonals, trapezoids, no mapped strips)
+RING_MARGIN = 0.5  # of the strip width: a box side is on a line (a web end, a crossing plate, a
+# neighbour's box) or this far from it at least: no sliver column beside a box
+MAX_INCIDENCE = 35.0  # degrees between a diagonal and the outline's normal where they meet
 ALIGNED = 1e-3  # degrees: an opening whose axes are this close to the web's is axis-aligned
-MAX_PASSES = 50  # of the depth solve (each pass only lowers depths, so it ends)
 
 
 @dataclasses.dataclass
@@ -46,33 +50,59 @@ class RingOpening:
     def hv(self):
         return self.ib + self.r
 
-    def corner_point(self, su, sv):
-        """The outline point a box corner's diagonal meets (su, sv = +-1): the middle of that
-        corner's arc, or the rectangle's corner."""
-        k = self.r * math.sqrt(0.5)
-        return (self.cu + su * (self.ia + k), self.cv + sv * (self.ib + k))
+    def hit(self, start, direction, su, sv, tol):
+        """Where the ray from `start` along unit `direction` first meets the outline in the
+        quadrant (su, sv) it faces, and the outline's outward normal there; None if it meets
+        none there."""
+        best = None
+        cu, cv = self.cu + su * self.ia, self.cv + sv * self.ib  # that corner arc's centre
+        if self.r > 0.0:
+            fu, fv = start[0] - cu, start[1] - cv
+            b = fu * direction[0] + fv * direction[1]
+            disc = b * b - (fu * fu + fv * fv - self.r * self.r)
+            if disc >= 0.0:
+                t = -b - math.sqrt(disc)
+                pu, pv = start[0] + t * direction[0], start[1] + t * direction[1]
+                if t > 0.0 and su * (pu - cu) >= -tol and sv * (pv - cv) >= -tol:
+                    best = (t, (pu, pv), ((pu - cu) / self.r, (pv - cv) / self.r))
+        for axis in (0, 1):  # the straight sides of this quadrant: v = cv + sv hv, u = ...
+            if abs(direction[1 - axis]) < 1e-12:
+                continue
+            if axis == 0:
+                line, t = self.cv + sv * self.hv, None
+                t = (line - start[1]) / direction[1]
+                along, lo, hi = start[0] + t * direction[0], self.cu - self.ia, self.cu + self.ia
+                normal = (0.0, float(sv))
+                point = (along, line)
+                inside = su * (along - self.cu) >= -tol
+            else:
+                line = self.cu + su * self.hu
+                t = (line - start[0]) / direction[0]
+                along, lo, hi = start[1] + t * direction[1], self.cv - self.ib, self.cv + self.ib
+                normal = (float(su), 0.0)
+                point = (line, along)
+                inside = sv * (along - self.cv) >= -tol
+            if t > 0.0 and lo - tol <= along <= hi + tol and inside and (
+                    best is None or t < best[0]):
+                best = (t, point, normal)
+        return None if best is None else (best[1], best[2])
 
 
 @dataclasses.dataclass
 class Ring:
-    """One opening's box: depth d all round, the box (u0, u1, v0, v1), the four diagonals as
-    ((K_u, K_v), (P_u, P_v)) from box corner to outline."""
+    """One opening's box (u0, u1, v0, v1) and its four diagonals ((K_u, K_v), (P_u, P_v)) from
+    box corner to outline, corners in the order (-,-), (+,-), (+,+), (-,+)."""
 
     opening: RingOpening
-    depth: float
+    box: tuple
+    diagonals: list
 
     @property
-    def box(self):
-        o, d = self.opening, self.depth
-        return (o.cu - o.hu - d, o.cu + o.hu + d, o.cv - o.hv - d, o.cv + o.hv + d)
-
-    def diagonals(self):
+    def depth(self):
+        """The least distance from the outline to the box (the ring's depth)."""
+        o = self.opening
         u0, u1, v0, v1 = self.box
-        out = []
-        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-            corner = (u1 if su > 0 else u0, v1 if sv > 0 else v0)
-            out.append((corner, self.opening.corner_point(su, sv)))
-        return out
+        return min(o.cu - o.hu - u0, u1 - o.cu - o.hu, o.cv - o.hv - v0, v1 - o.cv - o.hv)
 
 
 def ring_opening(centre_uv, axis_uv, a, b, r):
@@ -95,10 +125,12 @@ def layout(openings, extent, levels, crossings, strip_width, tol):
 
     openings: RingOpening per opening (None: not axis-aligned). extent: the web's (u0, u1, v0,
     v1). levels: v of its strip lines. crossings: u of lines across it that exist already (other
-    plates meeting it). Each ring's depth is the largest that keeps every box side on a line or
-    RING_MARGIN strip widths clear of it: of the strip lines and web edges above and below (the
-    nearest at RING_MIN_DEPTH or more; a nearer strip line is cut round the box), of the web's
-    ends and crossings beside, and of the neighbouring boxes (which it may share a side with)."""
+    plates meeting it). The box's top and bottom are the nearest strip lines or web edges at
+    RING_MIN_DEPTH strip widths or more from the opening; its sides stand off the opening by
+    the mean of those two gaps (so the diagonals run near the corner arcs' centres), each moved
+    onto a web end or crossing it would come within RING_MARGIN strip widths of (or kept that
+    far), and shared with a neighbour's box, at the middle between the two openings, where the
+    two would come that close."""
     if not openings or any(o is None for o in openings):
         return None
     u0, u1, v0, v1 = extent
@@ -106,70 +138,86 @@ def layout(openings, extent, levels, crossings, strip_width, tol):
     margin = RING_MARGIN * strip_width
     order = sorted(range(len(openings)), key=lambda k: openings[k].cu)
     items = [openings[k] for k in order]
-    limits = []  # per opening: [(room, kind)] each a line the box side may lie on or keep clear
+    boxes = []
     for o in items:
-        rooms = []
-        for edge, sign in ((o.cv + o.hv, 1.0), (o.cv - o.hv, -1.0)):
-            lines = sorted(sign * (v - edge) for v in list(levels) + [v0, v1]
-                           if sign * (v - edge) > -tol)
-            if not lines or lines[-1] < least - tol:
-                return None  # too near the web's edge
-            if sign * ((v1 if sign > 0 else v0) - edge) < least - tol:
-                return None
-            rooms.append(next(g for g in lines if g >= least - tol))
-        for room in (o.cu - o.hu - u0, u1 - (o.cu + o.hu)):
-            rooms.append(room)
+        top = _bound(o.cv + o.hv, 1.0, list(levels), v1, least, tol)
+        bottom = _bound(o.cv - o.hv, -1.0, list(levels), v0, least, tol)
+        if top is None or bottom is None:
+            return None
         for e in crossings:
             if o.cu - o.hu - tol <= e <= o.cu + o.hu + tol:
                 return None  # a plate crosses the opening's span
-            rooms.append(e - (o.cu + o.hu) if e > o.cu else (o.cu - o.hu) - e)
-        limits.append([r for r in rooms if r > -tol])
-    depth = [min(min(rooms), strip_width) for rooms in limits]
-    for _ in range(MAX_PASSES):
-        changed = False
-        for k, rooms in enumerate(limits):
-            for room in rooms:
-                new = _fit(depth[k], room, margin, tol)
-                if new < depth[k] - tol:
-                    depth[k], changed = new, True
-        for k in range(len(items) - 1):
-            a, b = items[k], items[k + 1]
-            gap = (b.cu - b.hu) - (a.cu + a.hu)
-            if gap <= tol:
-                return None
-            total = depth[k] + depth[k + 1]
-            if abs(total - gap) <= tol or total <= gap - margin + tol:
-                continue
-            if total > gap:  # share a side at the gap's middle, or as near as the depths allow
-                first = min(depth[k], 0.5 * gap)
-                second = min(depth[k + 1], gap - first)
-                first = gap - second
-            else:  # a sliver column between the boxes: keep the margin
-                cut = 0.5 * (total - (gap - margin))
-                first, second = depth[k] - cut, depth[k + 1] - cut
-            if first < depth[k] - tol or second < depth[k + 1] - tol:
-                depth[k], depth[k + 1] = min(depth[k], first), min(depth[k + 1], second)
-                changed = True
-        if not changed:
-            break
-    else:
-        return None
-    if min(depth) < least - tol:
-        return None
+        stand_off = 0.5 * ((top - o.cv - o.hv) + (o.cv - o.hv - bottom))
+        left = _side(o.cu - o.hu, -1.0, stand_off, [u0] + list(crossings), margin, tol)
+        right = _side(o.cu + o.hu, 1.0, stand_off, [u1] + list(crossings), margin, tol)
+        if left is None or right is None:
+            return None
+        boxes.append([left, right, bottom, top])
+    for k in range(len(items) - 1):
+        a, b = items[k], items[k + 1]
+        gap = (b.cu - b.hu) - (a.cu + a.hu)
+        if gap < 2.0 * tol:
+            return None
+        apart = boxes[k + 1][0] - boxes[k][1]
+        if apart < margin - tol and abs(apart) > tol:
+            shared = 0.5 * ((a.cu + a.hu) + (b.cu - b.hu))
+            boxes[k][1] = boxes[k + 1][0] = shared
     rings = [None] * len(openings)
-    for k, o, d in zip(order, items, depth):
-        rings[k] = Ring(o, d)
+    for k, o, box in zip(order, items, boxes):
+        ring = _ring(o, tuple(box), tol)
+        if ring is None or ring.depth < 0.25 * least:
+            return None
+        rings[k] = ring
     return rings
 
 
-def _fit(depth, room, margin, tol):
-    """The largest depth <= `depth` whose box side lies on the line `room` away or keeps
-    `margin` clear of it."""
-    if depth <= room - margin + tol or abs(depth - room) <= tol:
-        return depth
-    if room <= depth:
-        return room
-    return room - margin
+def _bound(edge, sign, levels, web_edge, least, tol):
+    """v of the strip line or web edge that bounds a box on the side `sign` of an opening whose
+    outline reaches `edge` there: the nearest at `least` or more."""
+    if sign * (web_edge - edge) < least - tol:
+        return None
+    candidates = [v for v in levels + [web_edge] if sign * (v - edge) >= least - tol]
+    return min(candidates, key=lambda v: sign * (v - edge))
+
+
+def _side(edge, sign, stand_off, lines, margin, tol):
+    """u of a box side `stand_off` beyond an opening's `edge` on the side `sign`, moved onto a
+    line (web end, crossing) it would come within `margin` of, or back to keep the margin
+    where the line is too near to reach; None if even that leaves less than half the stand
+    off."""
+    side = edge + sign * stand_off
+    ahead = [sign * (e - edge) for e in lines if sign * (e - edge) > tol]
+    if not ahead:
+        return side
+    room = min(ahead)
+    if room <= stand_off + margin + tol:
+        if room <= 1.5 * stand_off + tol:
+            return edge + sign * room  # on the line
+        return edge + sign * (room - margin) if room - margin >= 0.5 * stand_off else None
+    return side
+
+
+def _ring(opening, box, tol):
+    """The Ring of an opening in `box`: each corner's 45 degree ray cast onto the outline; None
+    where a ray misses the corner it faces or meets the outline too obliquely."""
+    u0, u1, v0, v1 = box
+    diagonals = []
+    cos_limit = math.cos(math.radians(MAX_INCIDENCE))
+    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        corner = (u1 if su > 0 else u0, v1 if sv > 0 else v0)
+        direction = (-su * math.sqrt(0.5), -sv * math.sqrt(0.5))
+        found = opening.hit(corner, direction, su, sv, tol)
+        if found is None:
+            return None
+        point, normal = found
+        if opening.r == 0.0:  # a rectangle: the ray must meet its corner, or the corner
+            corner_of_opening = (opening.cu + su * opening.hu, opening.cv + sv * opening.hv)
+            if math.dist(point, corner_of_opening) > tol:  # would kink a block's side
+                return None
+        elif -(normal[0] * direction[0] + normal[1] * direction[1]) < cos_limit:
+            return None
+        diagonals.append((corner, point))
+    return Ring(opening, box, diagonals)
 
 
 def cut_levels(rings, levels, tol):
@@ -202,5 +250,5 @@ def box_lines(rings, extent, levels, crossings, tol):
             if any(abs(v - e) <= tol for e in [v0, v1] + list(levels)):
                 continue
             out.append(("virtual", (bu0, v), (bu1, v)))
-        out += [("ring", k, p) for k, p in ring.diagonals()]
+        out += [("ring", k, p) for k, p in ring.diagonals]
     return out

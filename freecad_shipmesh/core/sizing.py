@@ -11,6 +11,8 @@ target size is the smallest that these rules give it (each rule named as the rep
 4. ``narrow face``: the long sides of a narrow mapped face (a web strip of 20 mm, a flange half
    of 50 mm) take MAX_ASPECT times the spacing across the face, so its elements stay within the
    class aspect limit without refining anything else.
+5. ``ring``: the diagonals of an opening's ring (core.rings) take the minimum size: the ring's
+   elements beside the outline are about as deep as the outline's are long.
 
 The counts of mapped faces then satisfy these sizes, not one another: a mapped face may carry a
 neighbour's spacing across to its opposite side only down to the opposite curve's target over
@@ -115,13 +117,16 @@ def is_sliver(length, sides, fine):
         SLIVER_WIDTH * fine)
 
 
-def curve_sizes(curves, straight, radius, fine, coarse, strip_curves=(), opening_segments=8):
-    """Rules 1-3 of the module docstring: {curve: size} with the rule of each. ``radius(c)``
-    gives a curved curve's radius of curvature."""
+def curve_sizes(curves, straight, radius, fine, coarse, strip_curves=(), opening_segments=8,
+                ring_curves=()):
+    """Rules 1-3 and 5 of the module docstring: {curve: size} with the rule of each.
+    ``radius(c)`` gives a curved curve's radius of curvature."""
     size, rule = {}, {}
-    strip_curves = set(strip_curves)
+    strip_curves, ring_curves = set(strip_curves), set(ring_curves)
     for c in (int(c) for c in curves):
-        if not straight[c]:
+        if c in ring_curves:
+            size[c], rule[c] = fine, "ring"
+        elif not straight[c]:
             size[c] = min(fine, 2.0 * np.pi / opening_segments * radius(c))
             rule[c] = "opening"
         elif c in strip_curves:

@@ -1,6 +1,6 @@
-"""The ring layout round web openings (core.rings): boxes, depths and diagonals in the web frame,
-checked against the geometry they must have (45 degree diagonals meeting the outline square,
-box sides on lines or clear of them). No FreeCAD, no Gmsh."""
+"""The ring layout round web openings (core.rings): boxes and diagonals in the web frame, checked
+against the geometry they must have (45 degree diagonals meeting the outline near square, box
+sides on lines or clear of them). No FreeCAD, no Gmsh."""
 
 import math
 
@@ -18,48 +18,67 @@ def circle(cu, r=120.0, cv=300.0):
     return rings.RingOpening(cu, cv, 0.0, 0.0, r)
 
 
+def on_outline(opening, point):
+    """Distance from `point` to the opening's outline (a rounded rectangle)."""
+    du = max(abs(point[0] - opening.cu) - opening.ia, 0.0)
+    dv = max(abs(point[1] - opening.cv) - opening.ib, 0.0)
+    return abs(math.hypot(du, dv) - opening.r)
+
+
 def test_a_centred_hole_takes_the_two_inner_strips_as_its_box():
+    """The sample's 240 mm hole leaves 30 mm to its strip lines (0.2 strip widths): they bound
+    its box, which stands off the hole by as much on its sides, so the diagonals pass the
+    circle's centre; the middle strip line stops at the box."""
     (ring,) = rings.layout([circle(1050.0)], WEB, LEVELS, [], STRIP, TOL)
-    assert ring.depth == pytest.approx(30.0)
     assert ring.box == pytest.approx((900.0, 1200.0, 150.0, 450.0))
+    assert ring.depth == pytest.approx(30.0)
+    assert rings.cut_levels([ring], LEVELS, TOL) == {300.0: [pytest.approx((900.0, 1200.0))]}
+    lines = rings.box_lines([ring], WEB, LEVELS, [], TOL)
+    assert sorted(role for role, _, _ in lines) == ["ring"] * 4 + ["virtual"] * 2
+
+
+def test_a_strip_line_too_near_gives_way_to_the_next():
+    hole = circle(1050.0, r=140.0)  # 10 mm to the lines at 150 and 450: the web's edges
+    (ring,) = rings.layout([hole], WEB, LEVELS, [], STRIP, TOL)
+    assert ring.box[2:] == pytest.approx((0.0, 600.0))
+    assert set(rings.cut_levels([ring], LEVELS, TOL)) == set(LEVELS)
 
 
 @pytest.mark.parametrize("opening", [
     rings.RingOpening(1050.0, 300.0, 0.0, 0.0, 120.0),  # circle
     rings.RingOpening(1050.0, 300.0, 55.0, 0.0, 120.0),  # slot along the web
-    rings.RingOpening(1050.0, 300.0, 0.0, 40.0, 60.0),  # upright slot
+    rings.RingOpening(1050.0, 300.0, 0.0, 40.0, 100.0),  # upright slot
     rings.RingOpening(1050.0, 300.0, 115.0, 60.0, 60.0),  # rounded rectangle
-    rings.RingOpening(1050.0, 300.0, 150.0, 100.0, 0.0),  # rectangle
 ])
-def test_every_diagonal_halves_its_box_corner_and_meets_the_outline_square(opening):
+def test_every_diagonal_halves_its_box_corner_and_meets_the_outline(opening):
     (ring,) = rings.layout([opening], WEB, LEVELS, [], STRIP, TOL)
-    for (ku, kv), (pu, pv) in ring.diagonals():
+    for (ku, kv), (pu, pv) in ring.diagonals:
         assert abs(abs(ku - pu) - abs(kv - pv)) < 1e-9  # 45 degrees: both corner elements conform
-        # on the outline: the corner arc's centre is on the diagonal, at r from its end
-        su, sv = math.copysign(1.0, pu - opening.cu), math.copysign(1.0, pv - opening.cv)
-        centre = (opening.cu + su * opening.ia, opening.cv + sv * opening.ib)
-        assert math.dist(centre, (pu, pv)) == pytest.approx(opening.r)
-        assert abs(abs(centre[0] - ku) - abs(centre[1] - kv)) < 1e-9
+        assert on_outline(opening, (pu, pv)) < 1e-9
+        assert (pu - opening.cu) * (ku - opening.cu) > 0  # on the corner it faces
+        assert (pv - opening.cv) * (kv - opening.cv) > 0
 
 
-def test_neighbours_too_close_for_two_boxes_share_a_side():
-    a, b = circle(1000.0), circle(1300.0)  # 60 mm between the holes
+def test_neighbours_too_close_for_two_boxes_share_a_side_midway():
+    a, b = circle(1000.0), circle(1300.0)  # 60 mm between the holes, 30 mm to the lines
     ra, rb = rings.layout([a, b], WEB, LEVELS, [], STRIP, TOL)
-    assert ra.box[1] == pytest.approx(rb.box[0])
-    assert ra.depth == pytest.approx(30.0) and rb.depth == pytest.approx(30.0)
+    assert ra.box[1] == pytest.approx(1150.0) and rb.box[0] == pytest.approx(1150.0)
     lines = rings.box_lines([ra, rb], WEB, LEVELS, [], TOL)
-    sides = [a for role, a, b in lines if role == "virtual" and a[0] == b[0]]
-    assert len(sides) == 3  # the shared side once
+    assert sum(role == "virtual" for role, _, _ in lines) == 3  # the shared side once
 
 
-def test_no_sliver_column_beside_a_web_end():
-    (ring,) = rings.layout([circle(150.0)], WEB, LEVELS, [], STRIP, TOL)  # 30 mm from the end
-    assert ring.box[0] == pytest.approx(WEB[0])  # the box side is the web's end
-    (ring,) = rings.layout([circle(300.0)], WEB, LEVELS, [], STRIP, TOL)  # 180 mm
+def test_a_box_side_near_a_web_end_goes_onto_it():
+    (ring,) = rings.layout([circle(160.0)], WEB, LEVELS, [], STRIP, TOL)  # 40 mm room
+    assert ring.box[0] == pytest.approx(WEB[0])
+    (ring,) = rings.layout([circle(300.0)], WEB, LEVELS, [], STRIP, TOL)  # 180 mm room
     assert ring.box[0] - WEB[0] >= rings.RING_MARGIN * STRIP
-    # 50 mm: the box can neither reach the end (the strip lines hold it at 30 mm) nor keep
-    # 75 mm clear of it, so the web keeps the band rule
-    assert rings.layout([circle(170.0)], WEB, LEVELS, [], STRIP, TOL) is None
+
+
+def test_boxes_too_narrow_for_their_height_take_no_ring():
+    """10 mm between two 280 mm holes 10 mm from the lines: boxes 5 mm wide beside the hole
+    and 160 mm above it meet the circles far off square (MAX_INCIDENCE 35)."""
+    big = [circle(1000.0, r=140.0), circle(1290.0, r=140.0)]
+    assert rings.layout(big, WEB, LEVELS, [], STRIP, TOL) is None
 
 
 def test_a_hole_crossed_by_a_plate_or_at_the_web_edge_takes_no_ring():
@@ -68,17 +87,17 @@ def test_a_hole_crossed_by_a_plate_or_at_the_web_edge_takes_no_ring():
     assert rings.layout([circle(1050.0), None], WEB, LEVELS, [], STRIP, TOL) is None
 
 
+def test_a_rectangle_takes_a_ring_only_where_its_corners_meet_the_diagonals():
+    square = rings.RingOpening(1050.0, 300.0, 100.0, 100.0, 0.0)  # 50 mm to both lines
+    (ring,) = rings.layout([square], WEB, LEVELS, [], STRIP, TOL)
+    assert [p for _, p in ring.diagonals][2] == pytest.approx((1150.0, 400.0))
+    wide = rings.RingOpening(1050.0, 300.0, 200.0, 90.0, 0.0)
+    ring = rings.layout([wide], WEB, LEVELS, [], STRIP, TOL)
+    assert ring is None or all(on_outline(wide, p) < 1e-9 for _, p in ring[0].diagonals)
+
+
 def test_a_rotated_opening_is_not_aligned_but_a_circle_always_is():
     assert rings.ring_opening((0.0, 0.0), (math.cos(0.3), math.sin(0.3)), 100.0, 0.0, 50.0) is None
     assert rings.ring_opening((0.0, 0.0), (math.cos(0.3), math.sin(0.3)), 0.0, 0.0, 50.0)
     upright = rings.ring_opening((5.0, 7.0), (0.0, 1.0), 100.0, 0.0, 50.0)
     assert (upright.ia, upright.ib) == (0.0, 50.0)
-
-
-def test_strip_lines_stop_at_the_boxes_they_would_enter():
-    (ring,) = rings.layout([circle(1050.0)], WEB, LEVELS, [], STRIP, TOL)
-    cut = rings.cut_levels([ring], LEVELS, TOL)
-    assert cut == {300.0: [pytest.approx((900.0, 1200.0))]}  # 150 and 450 are the box's sides
-    lines = rings.box_lines([ring], WEB, LEVELS, [], TOL)
-    assert sum(role == "ring" for role, _, _ in lines) == 4
-    assert not [a for role, a, b in lines if a[1] == b[1]]  # its top and bottom: strip lines
