@@ -213,7 +213,7 @@ class WebSplit:
         return [u for u, existing in self._band_edges() if not existing]
 
     def ring_lines(self):
-        """(role, (ua, va), (ub, vb)) of the rings' box sides, tops and diagonals."""
+        """(role, (start, end) in (u, v)) of the rings' box sides, tops and diagonals."""
         if self.rings is None:
             return []
         return rings.box_lines(self.rings, (self.u0, self.u1, self.v0, self.v1), self.levels,
@@ -296,7 +296,7 @@ class WebSplit:
         for u in self.virtual_positions():
             out.append(("virtual", Part.LineSegment(self.point(u, self.v0),
                                                     self.point(u, self.v1)).toShape()))
-        for role, a, b in self.ring_lines():
+        for role, (a, b) in self.ring_lines():
             out.append((role, Part.LineSegment(self.point(*a), self.point(*b)).toShape()))
         if self.rectangular:
             return out

@@ -275,55 +275,57 @@ class Model:
                   if len(side) == 1 and self.curve_role.get(side[0]) == "ring"]
         if len(across) != 2 or abs(across[0] - across[1]) != 2:
             return None
-        box, outline = sorted((k for k in range(4) if k not in across),
-                              key=lambda k: self._bend(sides[k]))
-        depth = self._gap(sides[outline], sides[box])
-        self.ring_depth[s] = {k: depth for k in across}
         vertices = [[starts[(corners[k] + j) % n] for j in range(len(sides[k]))]
                     + [starts[corners[(k + 1) % 4]]] for k in range(4)]
-        self.ring_sides[s] = (box, outline, self._shares(vertices[box], vertices[outline]))
+        # the side farther from the opening is the longer: the box side, or a band's outer edge
+        outline, box = sorted((k for k in range(4) if k not in across),
+                              key=lambda k: sum(self.length[c] for c in sides[k]))
+        box_line = self._polyline(sides[box], vertices[box])
+        outline_line = self._polyline(sides[outline], vertices[outline])
+        depth = min(_distance_to_polyline(outline_line, box_line),
+                    _distance_to_polyline(box_line, outline_line))
+        self.ring_depth[s] = {k: depth for k in across}
+        self.ring_sides[s] = (box, outline, self._shares(box_line, vertices[outline]))
         self.face_rule[s] = "ring"
         return [starts[i] for i in corners], sides
 
-    def _shares(self, box_vertices, outline_vertices):
-        """The part of the box side each curve of the outline side faces, in the outline's
-        order: an outline vertex faces its orthogonal projection on the box side, the
+    def _polyline(self, side, vertices):
+        """Points along a side's curves, in order from its first vertex to its last."""
+        out = []
+        for c, start in zip(side, vertices):
+            lo, hi = gmsh.model.getParametrizationBounds(1, c)
+            pts = np.array(gmsh.model.getValue(1, c, np.linspace(lo[0], hi[0], 17))).reshape(
+                -1, 3)
+            if np.linalg.norm(pts[0] - self.points[start]) > np.linalg.norm(
+                    pts[-1] - self.points[start]):
+                pts = pts[::-1]
+            out.append(pts if not out else pts[1:])
+        return np.vstack(out)
+
+    def _shares(self, box_line, outline_vertices):
+        """The part of the box side (or band edge) each curve of the outline side faces, in
+        the outline's order: an outline vertex faces its nearest point on the box side, the
         outline's ends the box corners across the diagonals (the first faces the box side's
-        last vertex)."""
-        a, b = (self.points[v] for v in (box_vertices[0], box_vertices[-1]))
-        span = float(np.linalg.norm(b - a))
-        axis = (b - a) / span
-        inner = [1.0 - float((self.points[v] - a) @ axis) / span
-                 for v in outline_vertices[1:-1]]
+        last point)."""
+        steps = np.linalg.norm(np.diff(box_line, axis=0), axis=1)
+        along = np.concatenate([[0.0], np.cumsum(steps)]) / max(steps.sum(), 1e-12)
+        inner = []
+        for v in outline_vertices[1:-1]:
+            k = int(np.argmin(np.linalg.norm(box_line - self.points[v], axis=1)))
+            inner.append(1.0 - along[k])
         breaks = np.clip(np.array([0.0] + inner + [1.0]), 0.0, 1.0)
         shares = np.maximum(np.diff(breaks), 1e-6)
         return shares / shares.sum()
 
-    def _ends(self, side):
-        """The two vertices a side's chain of curves runs between."""
-        counts = collections.Counter(p for c in side for p in self.curve_ends[c])
-        ends = [p for p, k in counts.items() if k == 1]
-        return ends if len(ends) == 2 else list(self.curve_ends[side[0]])
 
-    def _bend(self, side):
-        """How far a side is from straight: its length over its chord, less 1 (0: the box's
-        side, a straight line)."""
-        a, b = (self.points[p] for p in self._ends(side))
-        chord = float(np.linalg.norm(b - a))
-        return sum(self.length[c] for c in side) / max(chord, 1e-12) - 1.0
-
-    def _gap(self, side, line):
-        """Least distance from points along the curves of `side` to the straight line through
-        the ends of side `line`."""
-        a, b = (self.points[p] for p in self._ends(line))
-        axis = (b - a) / max(np.linalg.norm(b - a), 1e-12)
-        pts = []
-        for c in side:
-            lo, hi = gmsh.model.getParametrizationBounds(1, c)
-            t = np.linspace(lo[0], hi[0], 9)
-            pts.append(np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3))
-        rel = np.vstack(pts) - a
-        return float(np.min(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
+def _distance_to_polyline(points, line):
+    """Least distance from any of `points` (P, 3) to the polyline `line` (L, 3)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.einsum("pls,ls->pl", points[:, None, :] - a[None], ab) / np.maximum(
+        np.einsum("ls,ls->l", ab, ab), 1e-24)
+    nearest = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return float(np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2)))
 
 
 def ring_counts(shares, total):

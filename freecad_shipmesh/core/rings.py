@@ -24,7 +24,9 @@ RING_MIN_DEPTH = 0.15  # of the strip width: a strip line nearer the opening tha
 # round the box and the next line (or the web's edge) bounds it. The bundled sample's 240 mm hole
 # leaves 30 mm (0.2) to its 150 mm strips' lines: its box is the two inner strips, as the paper
 # asks. At 0.5 the box took the whole web height there: 68 elements against 156 on its web, but
-# lambda 90.6 against 97.4 and xi 4 against 56 (long diagonals, trapezoids, no mapped strips)
+# lambda 90.6 against 97.4 and xi 4 against 56 (long diagonals, trapezoids, no mapped strips);
+# with a band of quads following the outline inside such boxes (a third of their depth): 188
+# elements, lambda 87.8, and on the corpus CI seeds -0.9 to +0.2 against no band: not kept
 RING_MARGIN = 0.5  # of the strip width: a box side is on a line (a web end, a crossing plate, a
 # neighbour's box) or this far from it at least: no sliver column beside a box
 MAX_INCIDENCE = 35.0  # degrees between a diagonal and the outline's normal where they meet
@@ -232,7 +234,7 @@ def cut_levels(rings, levels, tol):
 
 
 def box_lines(rings, extent, levels, crossings, tol):
-    """(role, (ua, va), (ub, vb)) of every line the rings add: box sides across the whole web
+    """(role, (start, end)) of every line the rings add: box sides across the whole web
     ("virtual", left out where a web end, a crossing or another box's side lies), box tops and
     bottoms between the sides ("virtual", left out on a strip line or web edge) and the four
     diagonals ("ring")."""
@@ -245,10 +247,10 @@ def box_lines(rings, extent, levels, crossings, tol):
             if any(abs(u - e) <= tol for e in [u0, u1] + list(crossings) + sides):
                 continue
             sides.append(u)
-            out.append(("virtual", (u, v0), (u, v1)))
+            out.append(("virtual", ((u, v0), (u, v1))))
         for v in (bv0, bv1):
             if any(abs(v - e) <= tol for e in [v0, v1] + list(levels)):
                 continue
-            out.append(("virtual", (bu0, v), (bu1, v)))
-        out += [("ring", k, p) for k, p in ring.diagonals]
+            out.append(("virtual", ((bu0, v), (bu1, v))))
+        out += [("ring", (k, p)) for k, p in ring.diagonals]
     return out

@@ -34,7 +34,7 @@ def test_a_centred_hole_takes_the_two_inner_strips_as_its_box():
     assert ring.depth == pytest.approx(30.0)
     assert rings.cut_levels([ring], LEVELS, TOL) == {300.0: [pytest.approx((900.0, 1200.0))]}
     lines = rings.box_lines([ring], WEB, LEVELS, [], TOL)
-    assert sorted(role for role, _, _ in lines) == ["ring"] * 4 + ["virtual"] * 2
+    assert sorted(role for role, _ in lines) == ["ring"] * 4 + ["virtual"] * 2
 
 
 def test_a_strip_line_too_near_gives_way_to_the_next():
@@ -64,7 +64,7 @@ def test_neighbours_too_close_for_two_boxes_share_a_side_midway():
     ra, rb = rings.layout([a, b], WEB, LEVELS, [], STRIP, TOL)
     assert ra.box[1] == pytest.approx(1150.0) and rb.box[0] == pytest.approx(1150.0)
     lines = rings.box_lines([ra, rb], WEB, LEVELS, [], TOL)
-    assert sum(role == "virtual" for role, _, _ in lines) == 3  # the shared side once
+    assert sum(role == "virtual" for role, _ in lines) == 3  # the shared side once
 
 
 def test_a_box_side_near_a_web_end_goes_onto_it():
