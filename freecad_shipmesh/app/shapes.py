@@ -767,9 +767,17 @@ def set_profile(obj, profile):
     setattr(obj, PROFILE_PROPERTY, str(profile or ""))
 
 
+def _is_link(obj):
+    """An App::Link (or an element of a link array): a placed copy of another object's shape,
+    without a Shape property of its own."""
+    is_derived = getattr(obj, "isDerivedFrom", None)
+    return is_derived is not None and (is_derived("App::Link") or is_derived("App::LinkElement"))
+
+
 def _global_shape(obj):
-    """The object's shape placed as the user sees it (App::Part containers included)."""
-    shape = obj.Shape
+    """The object's shape placed as the user sees it (App::Part containers included; a link's
+    shape at the link's place)."""
+    shape = Part.getShape(obj) if _is_link(obj) else obj.Shape
     own = getattr(obj, "Placement", None)
     try:
         placement = obj.getGlobalPlacement()
@@ -785,31 +793,36 @@ def _global_shape(obj):
     return shape
 
 
-def _has_shape(obj):
+def has_shape(obj):
     """A shape of its own: groups answer .Shape too (a compound of their members), so only a
-    Part::Feature or an object with a Shape property counts."""
+    Part::Feature, an object with a Shape property or a link to a shape counts."""
     is_derived = getattr(obj, "isDerivedFrom", None)
     if is_derived is None:
         return False
     if is_derived("Part::Feature"):
         return True
+    if _is_link(obj):
+        return not Part.getShape(obj).isNull()
     return "Shape" in getattr(obj, "PropertiesList", ()) and isinstance(
         getattr(obj, "Shape", None), Part.Shape)
 
 
+def consumed(obj):
+    """Whether another shape object uses obj's shape (a Cut's tool, a Pad's sketch): it is then
+    no plate of its own. A link does not consume what it links to: both stand in the model."""
+    return any(has_shape(parent) and not _is_link(parent) for parent in obj.InList)
+
+
 def _is_container(obj):
-    return not _has_shape(obj) and isinstance(getattr(obj, "Group", None), list)
+    return not has_shape(obj) and isinstance(getattr(obj, "Group", None), list)
 
 
 def _document_leaves(doc):
     """Objects with a shape that no other shape object consumes (a Cut's tools are not plates)."""
     out = []
     for obj in doc.Objects:
-        if not _has_shape(obj):
-            continue
-        if any(_has_shape(parent) for parent in obj.InList):
-            continue
-        out.append(obj)
+        if has_shape(obj) and not consumed(obj):
+            out.append(obj)
     return out
 
 
@@ -823,7 +836,12 @@ def _read_shape_file(path):
 
 def _add_object(obj, sink):
     key = "{}#{}".format(obj.Document.Name, obj.Name)
-    sink.append((key, obj.Label, _global_shape(obj), _properties(obj)))
+    properties = _properties(obj)
+    if _is_link(obj):  # the linked object's kind, thickness, profile; never its id
+        linked = obj.getLinkedObject(True)
+        properties = dict({k: v for k, v in _properties(linked).items() if k != "id"},
+                          **properties) if linked is not None else properties
+    sink.append((key, obj.Label, _global_shape(obj), properties))
 
 
 def _sources(source, sink):
@@ -862,7 +880,7 @@ def _sources(source, sink):
         for item in source:
             _sources(item, sink)
         return
-    if _has_shape(source):
+    if has_shape(source):
         _add_object(source, sink)
         return
     if _is_container(source):

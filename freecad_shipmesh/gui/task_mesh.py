@@ -95,8 +95,10 @@ def _selection_sources(doc):
 
 
 def _has_shape(obj):
-    return obj.isDerivedFrom("Part::Feature") or (
-        "Shape" in obj.PropertiesList and not app_result.is_result(obj))
+    """A shape the mesher reads (app.shapes.has_shape: links too), not a result of its own."""
+    from ..app import shapes
+
+    return shapes.has_shape(obj) and not app_result.is_result(obj)
 
 
 def _shape_objects(objects):
@@ -116,8 +118,9 @@ def _shape_objects(objects):
 
 def _document_sources(doc):
     """Objects with a shape that no other shape consumes: what meshing the whole document reads."""
-    return [o for o in doc.Objects
-            if _has_shape(o) and not any(_has_shape(p) for p in o.InList)]
+    from ..app import shapes
+
+    return [o for o in doc.Objects if _has_shape(o) and not shapes.consumed(o)]
 
 
 def export_input(objects, path, warnings):
