@@ -81,7 +81,7 @@ class WebSplit:
                               if rings else [])
         self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
-        self.crossings = self._crossings(dictionary, points)
+        self.crossings, self.crossing_points = self._crossings(dictionary, points)
         self.plate_id = plate.id
         self.end_levels = ({}, {})  # level -> v where its strip line meets the end u0 / u1
         self.replaced = []
@@ -90,7 +90,8 @@ class WebSplit:
 
     def _crossings(self, dictionary, points=None):
         """u of the points of the model that lie inside this web, off its own corners: where
-        other plates or stiffeners meet it, lines across it exist already."""
+        other plates or stiffeners meet it, lines across it exist already; and those points'
+        (u, v) (a ring's box must not hold one: core.rings.layout)."""
         xyz = points if points is not None else np.array(
             list(dictionary.points.values()), dtype=float).reshape(-1, 3)
         normal = np.cross(self.ex, self.ey)
@@ -101,7 +102,7 @@ class WebSplit:
         v = (xyz - self.origin) @ self.ey
         inside = off & (u > self.u0 + tol) & (u < self.u1 - tol) & (v >= self.v0 - tol) & (
             v <= self.v1 + tol)
-        return sorted(set(np.round(u[inside], 6)))
+        return sorted(set(np.round(u[inside], 6))), np.column_stack((u[inside], v[inside]))
 
     def covering(self, corners, tol):
         """For plates of equal corner counts, their corners as one (P, K, 3) array: which lie
@@ -195,7 +196,7 @@ class WebSplit:
             if self.ring_openings and self.rectangular and not any(self.end_levels):
                 self._rings = rings.layout(
                     self.ring_openings, (self.u0, self.u1, self.v0, self.v1), self.levels,
-                    self.crossings, self.strip_width, self.tolerance)
+                    self.crossing_points, self.strip_width, self.tolerance)
         return self._rings
 
     def forget_layout(self):
@@ -217,7 +218,7 @@ class WebSplit:
         if self.rings is None:
             return []
         return rings.box_lines(self.rings, (self.u0, self.u1, self.v0, self.v1), self.levels,
-                               self.crossings, self.tolerance)
+                               self.tolerance)
 
     def _band_edges(self):
         """(u, exists already) of every line across the web that bounds an opening's band."""

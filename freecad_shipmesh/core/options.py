@@ -177,8 +177,8 @@ class MeshOptions:
         False, "--opening-rings", SWITCH,
         "structured rings round web openings: a box of 4 mapped blocks with 45 degree "
         "diagonals (core.rings, docs/SIZING.md section 7)")
-    # the bundled sample at 8k: lambda 79.8 -> 93.2 but 4,594 -> 8,109 elements (density 0.81
-    # -> 1.43); G2 98.2 -> 98.0; the corpus CI seeds -1.5 to +0.5: not yet the default
+    # the bundled sample at 8k: lambda 79.8 -> 96.5 but 4,594 -> 8,109 elements (density 0.81
+    # -> 1.43); G2 98.2 -> 97.6; the corpus CI seeds -0.8 to +0.6: not yet the default
     # Sizing (mm); None: derived from the web heights as DOMAIN.md says
     min_size: float = _option(
         None, "--min-size", _number(0.0, 1e5, open_low=True, optional=True),

@@ -27,7 +27,7 @@ RING_MIN_DEPTH = 0.15  # of the strip width: a strip line nearer the opening tha
 # lambda 90.6 against 97.4 and xi 4 against 56 (long diagonals, trapezoids, no mapped strips);
 # with a band of quads following the outline inside such boxes (a third of their depth): 188
 # elements, lambda 87.8, and on the corpus CI seeds -0.9 to +0.2 against no band: not kept
-RING_MARGIN = 0.5  # of the strip width: a box side is on a line (a web end, a crossing plate, a
+RING_MARGIN = 0.25  # of the strip width: a box side is on a line (a web end, a crossing plate, a
 # neighbour's box) or this far from it at least: no sliver column beside a box
 MAX_INCIDENCE = 35.0  # degrees between a diagonal and the outline's normal where they meet
 ALIGNED = 1e-3  # degrees: an opening whose axes are this close to the web's is axis-aligned
@@ -121,23 +121,26 @@ def ring_opening(centre_uv, axis_uv, a, b, r):
     return RingOpening(centre_uv[0], centre_uv[1], ia, ib, r)
 
 
-def layout(openings, extent, levels, crossings, strip_width, tol):
+def layout(openings, extent, levels, points, strip_width, tol):
     """The rings of one web's openings, or None when one of them cannot take a ring (the web is
     then split round its openings as before).
 
     openings: RingOpening per opening (None: not axis-aligned). extent: the web's (u0, u1, v0,
-    v1). levels: v of its strip lines. crossings: u of lines across it that exist already (other
-    plates meeting it). The box's top and bottom are the nearest strip lines or web edges at
-    RING_MIN_DEPTH strip widths or more from the opening; its sides stand off the opening by
-    the mean of those two gaps (so the diagonals run near the corner arcs' centres), each moved
-    onto a web end or crossing it would come within RING_MARGIN strip widths of (or kept that
-    far), and shared with a neighbour's box, at the middle between the two openings, where the
-    two would come that close."""
+    v1). levels: v of its strip lines. points: (u, v) of the model's points inside the web (where
+    other plates and stiffeners meet it). The box's top and bottom are the nearest strip lines
+    or web edges at RING_MIN_DEPTH strip widths or more from the opening; its sides stand off
+    the opening by the mean of those two gaps (so the diagonals run near the corner arcs'
+    centres), each moved onto a web end or a point between the box's top and bottom it would
+    come within RING_MARGIN strip widths of (or kept that far), and shared with a neighbour's
+    box, at the middle between the two openings, where the two would come that close. A point
+    above or below the opening inside its box leaves it without a ring; points on the box's
+    top and bottom are vertices of its blocks' sides."""
     if not openings or any(o is None for o in openings):
         return None
     u0, u1, v0, v1 = extent
     least = RING_MIN_DEPTH * strip_width
     margin = RING_MARGIN * strip_width
+    points = [tuple(p) for p in points]
     order = sorted(range(len(openings)), key=lambda k: openings[k].cu)
     items = [openings[k] for k in order]
     boxes = []
@@ -146,12 +149,12 @@ def layout(openings, extent, levels, crossings, strip_width, tol):
         bottom = _bound(o.cv - o.hv, -1.0, list(levels), v0, least, tol)
         if top is None or bottom is None:
             return None
-        for e in crossings:
-            if o.cu - o.hu - tol <= e <= o.cu + o.hu + tol:
-                return None  # a plate crosses the opening's span
+        between = [u for u, v in points if bottom + tol < v < top - tol]
+        if any(o.cu - o.hu - tol <= u <= o.cu + o.hu + tol for u in between):
+            return None  # something meets the web above or below the opening, in its box
         stand_off = 0.5 * ((top - o.cv - o.hv) + (o.cv - o.hv - bottom))
-        left = _side(o.cu - o.hu, -1.0, stand_off, [u0] + list(crossings), margin, tol)
-        right = _side(o.cu + o.hu, 1.0, stand_off, [u1] + list(crossings), margin, tol)
+        left = _side(o.cu - o.hu, -1.0, stand_off, [u0] + between, margin, tol, least)
+        right = _side(o.cu + o.hu, 1.0, stand_off, [u1] + between, margin, tol, least)
         if left is None or right is None:
             return None
         boxes.append([left, right, bottom, top])
@@ -167,10 +170,27 @@ def layout(openings, extent, levels, crossings, strip_width, tol):
     rings = [None] * len(openings)
     for k, o, box in zip(order, items, boxes):
         ring = _ring(o, tuple(box), tol)
-        if ring is None or ring.depth < 0.25 * least:
+        if ring is None:  # the box is much taller than wide: bring its top and bottom in
+            ring = _ring(o, _lowered(o, box, levels, (v0, v1), least, margin, tol), tol)
+        if ring is None or ring.depth < least - tol:
             return None
         rings[k] = ring
     return rings
+
+
+def _lowered(o, box, levels, edges, least, margin, tol):
+    """The box with its top and bottom standing off the opening as far as its sides do (on
+    average), each on a strip line or web edge it comes near, else a line of its own (the
+    strip lines it then holds are cut round it)."""
+    left, right = box[0], box[1]
+    stand_off = 0.5 * ((o.cu - o.hu - left) + (right - o.cu - o.hu))
+    lines = [v for v in list(levels) + list(edges)
+             if abs(v - o.cv) - o.hv >= least - tol]
+    top = _side(o.cv + o.hv, 1.0, stand_off, lines + [edges[1]], margin, tol)
+    bottom = _side(o.cv - o.hv, -1.0, stand_off, lines + [edges[0]], margin, tol)
+    if top is None or bottom is None:
+        return box
+    return (left, right, max(bottom, box[2]), min(top, box[3]))
 
 
 def _bound(edge, sign, levels, web_edge, least, tol):
@@ -182,16 +202,19 @@ def _bound(edge, sign, levels, web_edge, least, tol):
     return min(candidates, key=lambda v: sign * (v - edge))
 
 
-def _side(edge, sign, stand_off, lines, margin, tol):
+def _side(edge, sign, stand_off, lines, margin, tol, least=0.0):
     """u of a box side `stand_off` beyond an opening's `edge` on the side `sign`, moved onto a
     line (web end, crossing) it would come within `margin` of, or back to keep the margin
     where the line is too near to reach; None if even that leaves less than half the stand
-    off."""
+    off, or where a line is nearer the opening than `least` (a ring that thin is a fan of
+    slivers)."""
     side = edge + sign * stand_off
-    ahead = [sign * (e - edge) for e in lines if sign * (e - edge) > tol]
+    ahead = [sign * (e - edge) for e in lines if sign * (e - edge) > -tol]
     if not ahead:
         return side
     room = min(ahead)
+    if room < least - tol:
+        return None
     if room <= stand_off + margin + tol:
         if room <= 1.5 * stand_off + tol:
             return edge + sign * room  # on the line
@@ -233,9 +256,9 @@ def cut_levels(rings, levels, tol):
     return out
 
 
-def box_lines(rings, extent, levels, crossings, tol):
+def box_lines(rings, extent, levels, tol):
     """(role, (start, end)) of every line the rings add: box sides across the whole web
-    ("virtual", left out where a web end, a crossing or another box's side lies), box tops and
+    ("virtual", left out where a web end or another box's side lies), box tops and
     bottoms between the sides ("virtual", left out on a strip line or web edge) and the four
     diagonals ("ring")."""
     u0, u1, v0, v1 = extent
@@ -244,7 +267,7 @@ def box_lines(rings, extent, levels, crossings, tol):
     for ring in rings:
         bu0, bu1, bv0, bv1 = ring.box
         for u in (bu0, bu1):
-            if any(abs(u - e) <= tol for e in [u0, u1] + list(crossings) + sides):
+            if any(abs(u - e) <= tol for e in [u0, u1] + sides):
                 continue
             sides.append(u)
             out.append(("virtual", ((u, v0), (u, v1))))

@@ -33,7 +33,7 @@ def test_a_centred_hole_takes_the_two_inner_strips_as_its_box():
     assert ring.box == pytest.approx((900.0, 1200.0, 150.0, 450.0))
     assert ring.depth == pytest.approx(30.0)
     assert rings.cut_levels([ring], LEVELS, TOL) == {300.0: [pytest.approx((900.0, 1200.0))]}
-    lines = rings.box_lines([ring], WEB, LEVELS, [], TOL)
+    lines = rings.box_lines([ring], WEB, LEVELS, TOL)
     assert sorted(role for role, _ in lines) == ["ring"] * 4 + ["virtual"] * 2
 
 
@@ -63,7 +63,7 @@ def test_neighbours_too_close_for_two_boxes_share_a_side_midway():
     a, b = circle(1000.0), circle(1300.0)  # 60 mm between the holes, 30 mm to the lines
     ra, rb = rings.layout([a, b], WEB, LEVELS, [], STRIP, TOL)
     assert ra.box[1] == pytest.approx(1150.0) and rb.box[0] == pytest.approx(1150.0)
-    lines = rings.box_lines([ra, rb], WEB, LEVELS, [], TOL)
+    lines = rings.box_lines([ra, rb], WEB, LEVELS, TOL)
     assert sum(role == "virtual" for role, _ in lines) == 3  # the shared side once
 
 
@@ -81,8 +81,21 @@ def test_boxes_too_narrow_for_their_height_take_no_ring():
     assert rings.layout(big, WEB, LEVELS, [], STRIP, TOL) is None
 
 
+def test_points_on_the_box_edge_are_harmless_and_beside_it_the_box_makes_room():
+    # a stiffener ending on the web's top edge over the hole (the box's top is a strip line
+    # at 450 here, the point at 600 outside), and one on the strip line itself
+    (ring,) = rings.layout([circle(1050.0)], WEB, LEVELS, [(1050.0, 600.0), (1000.0, 450.0)],
+                           STRIP, TOL)
+    assert ring.box == pytest.approx((900.0, 1200.0, 150.0, 450.0))
+    # a plate meeting the web 40 mm beside the hole: the box's side goes onto it; 20 mm
+    # (less than RING_MIN_DEPTH strip widths) leaves no room for a ring
+    (ring,) = rings.layout([circle(1050.0)], WEB, LEVELS, [(1210.0, 300.0)], STRIP, TOL)
+    assert ring.box[1] == pytest.approx(1210.0)
+    assert rings.layout([circle(1050.0)], WEB, LEVELS, [(1190.0, 300.0)], STRIP, TOL) is None
+
+
 def test_a_hole_crossed_by_a_plate_or_at_the_web_edge_takes_no_ring():
-    assert rings.layout([circle(1050.0)], WEB, LEVELS, [1050.0], STRIP, TOL) is None
+    assert rings.layout([circle(1050.0)], WEB, LEVELS, [(1050.0, 440.0)], STRIP, TOL) is None
     assert rings.layout([circle(1050.0, cv=130.0)], WEB, LEVELS, [], STRIP, TOL) is None
     assert rings.layout([circle(1050.0), None], WEB, LEVELS, [], STRIP, TOL) is None
 
