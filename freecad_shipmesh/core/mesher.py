@@ -122,7 +122,7 @@ class Model:
         self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
                            for i in range(len(c_perm))}
         self.ring_depth = {}  # ring block -> {side index of each diagonal: the ring's depth}
-        self.ring_sides = {}  # ring block -> (box side, outline side, their vertices in order)
+        self.ring_sides = {}  # ring block -> (box side, outline side, outline curves' shares)
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
@@ -207,15 +207,10 @@ class Model:
                 len(signed) != 4 or gmsh.model.getType(2, s) == "Plane"):
             return None  # a curved 4-sided face (a bilge) is mapped side by side
         n = len(signed)
-        starts, ends = [], []
-        for c in signed:
-            ce = self.curve_ends[abs(c)]
-            if len(ce) != 2:
-                return None
-            starts.append(ce[0] if c > 0 else ce[1])
-            ends.append(ce[1] if c > 0 else ce[0])
-        if any(ends[i] != starts[(i + 1) % n] for i in range(n)):
+        loop = self._loop(signed)
+        if loop is None:
             return None
+        starts = loop[0]
         xyz = np.array([self.points[p] for p in starts])
         prev = np.roll(xyz, 1, axis=0) - xyz
         nxt = np.roll(xyz, -1, axis=0) - xyz
@@ -239,7 +234,6 @@ class Model:
             return None
         self.face_rule[s] = "mapped"
         return [starts[i] for i in corners], sides
-
 
     def _loop(self, signed):
         """(start, end) vertex of each curve of a loop in its order, or None where the curves
@@ -277,7 +271,7 @@ class Model:
             return None
         vertices = [[starts[(corners[k] + j) % n] for j in range(len(sides[k]))]
                     + [starts[corners[(k + 1) % 4]]] for k in range(4)]
-        # the side farther from the opening is the longer: the box side, or a band's outer edge
+        # of the two sides, the box's is the longer (it stands off the outline all along)
         outline, box = sorted((k for k in range(4) if k not in across),
                               key=lambda k: sum(self.length[c] for c in sides[k]))
         box_line = self._polyline(sides[box], vertices[box])
