@@ -353,6 +353,7 @@ class TaskMeshPanel:
                                                0))
         f.ck_transfinite.setChecked(bool(opts.transfinite))
         f.ck_snap_strips.setChecked(bool(opts.snap_strip_corners))
+        f.ck_opening_rings.setChecked(bool(opts.opening_rings))
         self._snap_fraction = opts.snap_strip_corners or MeshOptions().snap_strip_corners
         f.sb_smoothing.setValue(int(opts.smoothing))
         f.sb_time_limit.setValue(preferences.time_limit())
@@ -383,6 +384,7 @@ class TaskMeshPanel:
             recombination=f.cb_recombination.currentText(),
             transfinite=f.ck_transfinite.isChecked(),
             snap_strip_corners=self._snap_fraction if f.ck_snap_strips.isChecked() else 0.0,
+            opening_rings=f.ck_opening_rings.isChecked(),
             smoothing=f.sb_smoothing.value(),
             degenerate_angle=self._degenerate[0],
             degenerate_ratio=self._degenerate[1],

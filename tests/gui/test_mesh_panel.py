@@ -273,3 +273,17 @@ def test_the_web_junction_snapping_can_be_switched_off_in_the_panel(sample_doc):
         assert args[args.index("--snap-strip-corners") + 1] in ("0", "0.0")
     finally:
         close_panel(panel)
+
+
+def test_structured_rings_are_off_by_default_and_reach_the_worker_when_ticked(sample_doc):
+    """Rings round web openings are an option (docs/SIZING.md section 7): unticked by default;
+    ticked, the worker gets --opening-rings."""
+    panel = open_panel_by_command()
+    try:
+        assert not panel.form.ck_opening_rings.isChecked()
+        assert "--opening-rings" not in task_mesh.option_arguments(panel.options())
+        panel.form.ck_opening_rings.setChecked(True)
+        assert panel.options().opening_rings
+        assert "--opening-rings" in task_mesh.option_arguments(panel.options())
+    finally:
+        close_panel(panel)
