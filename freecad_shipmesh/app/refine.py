@@ -24,6 +24,7 @@ from ..core import junctions  # noqa: E402
 from ..core import rings  # noqa: E402
 from ..core.dictionary import DictionaryError  # noqa: E402
 from ..core.dictionary import ParametricOpening  # noqa: E402
+from ..core.dictionary import arc_geometry  # noqa: E402
 from ..core.dictionary import frame_of  # noqa: E402
 from ..core.options import MeshOptions  # noqa: E402
 from ..core.refined import RefinedStructure  # noqa: E402
@@ -77,9 +78,9 @@ class WebSplit:
         self.rectangular = self._is_box(uv)
         self.corner_uv = uv
         self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
+        self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
         self.ring_openings = ([self._ring_opening(dictionary, plate, o) for o in plate.openings]
                               if rings else [])
-        self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
         self.crossings, self.crossing_points = self._crossings(dictionary, points)
         self.plate_id = plate.id
@@ -175,9 +176,10 @@ class WebSplit:
         return u.min(), u.max(), v.min(), v.max()
 
     def _ring_opening(self, dictionary, plate, opening):
-        """core.rings.RingOpening of a parametric opening in this web's frame, else None."""
+        """core.rings.RingOpening of an opening in this web's frame: a parametric one from its
+        parameters, an outline (a FreeCAD face's hole) by fitting its points, else None."""
         if not isinstance(opening, ParametricOpening):
-            return None
+            return self._fitted_opening(dictionary, plate, opening)
         origin, fx, fy = dictionary.plate_frame(plate)
         a, b, r = opening.sides()
         phi = math.radians(opening.phi)
@@ -185,6 +187,18 @@ class WebSplit:
         axis = math.cos(phi) * fx + math.sin(phi) * fy
         return rings.ring_opening((float(centre @ self.ex), float(centre @ self.ey)),
                                   (float(axis @ self.ex), float(axis @ self.ey)), a, b, r)
+
+    def _fitted_opening(self, dictionary, plate, opening):
+        from ..core.validation import _sample
+
+        segments = opening.segments(dictionary.plate_frame(plate))
+        try:
+            radii = [arc_geometry(*s.points)[1] for s in segments if s.kind == "arc"]
+        except ValueError:
+            return None
+        pts = np.vstack([_sample(s, 16) for s in segments]) - self.origin
+        uv = np.column_stack((pts @ self.ex, pts @ self.ey))
+        return rings.fitted_opening([tuple(p) for p in uv], radii, self.tolerance)
 
     @property
     def rings(self):

@@ -121,6 +121,27 @@ def ring_opening(centre_uv, axis_uv, a, b, r):
     return RingOpening(centre_uv[0], centre_uv[1], ia, ib, r)
 
 
+def fitted_opening(points, radii, tol):
+    """RingOpening of an opening given by its outline (a FreeCAD face's hole): `points` (N, 2)
+    along it in the web frame, `radii` those of its arcs. It is the rounded rectangle of its
+    box with corner radius the arcs' (0 without arcs) where every point lies within `tol` of
+    that outline, else None (a rotated slot, an odd shape)."""
+    if len(points) < 4 or (radii and max(radii) - min(radii) > tol):
+        return None
+    r = sum(radii) / len(radii) if radii else 0.0
+    us, vs = [p[0] for p in points], [p[1] for p in points]
+    cu, cv = 0.5 * (min(us) + max(us)), 0.5 * (min(vs) + max(vs))
+    ia, ib = 0.5 * (max(us) - min(us)) - r, 0.5 * (max(vs) - min(vs)) - r
+    if ia < -tol or ib < -tol:
+        return None
+    ia, ib = max(ia, 0.0), max(ib, 0.0)
+    for u, v in points:
+        x, y = abs(u - cu) - ia, abs(v - cv) - ib
+        if abs(math.hypot(max(x, 0.0), max(y, 0.0)) + min(max(x, y), 0.0) - r) > tol:
+            return None
+    return RingOpening(cu, cv, ia, ib, r)
+
+
 def layout(openings, extent, levels, points, strip_width, tol):
     """The rings of one web's openings, or None when one of them cannot take a ring (the web is
     then split round its openings as before).

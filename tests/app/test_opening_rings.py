@@ -53,3 +53,31 @@ def test_rings_lift_the_web_out_of_the_free_meshers_irregular_ring(meshed):
     assert with_rings["xi"] >= without["xi"] + 20.0
     assert with_rings["elements"] <= 1.7 * without["elements"]  # 156 against 97: the 30 mm
     # deep rings take 87 mm along them, the web 225 mm (docs/SIZING.md section 7)
+
+
+def test_a_web_drawn_in_freecad_takes_the_same_rings():
+    """The web as a plain FreeCAD face with its holes (openings read as outlines, fitted back to
+    rounded rectangles by core.rings.fitted_opening): the same 16 ring blocks."""
+    import FreeCAD
+
+    from freecad_shipmesh.app import shapes
+    from freecad_shipmesh.core.dictionary import OutlineOpening
+
+    d = perforated_web()
+    doc = FreeCAD.newDocument("DrawnWeb")
+    try:
+        obj = doc.addObject("Part::Feature", "Web")
+        obj.Shape = shapes.plate_face(d, d.plates["11"])
+        obj.addProperty("App::PropertyString", shapes.KIND_PROPERTY, "ShipMesh", "")
+        setattr(obj, shapes.KIND_PROPERTY, "web")
+        doc.recompute()
+        drawn = shapes.dictionary_from_document(doc, default_thickness=10.0, warnings=[])
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    (plate,) = drawn.plates.values()
+    assert len(plate.openings) == 4
+    assert all(isinstance(o, OutlineOpening) for o in plate.openings)
+    mesh, result, _ = pipeline.mesh_dictionary(drawn, MeshOptions(render=False,
+                                                                  opening_rings=True))
+    assert result["mesher"]["face_rules"]["faces"].get("ring") == 16
+    assert len(mesh.triangles) == 0

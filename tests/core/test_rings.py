@@ -114,3 +114,36 @@ def test_a_rotated_opening_is_not_aligned_but_a_circle_always_is():
     assert rings.ring_opening((0.0, 0.0), (math.cos(0.3), math.sin(0.3)), 0.0, 0.0, 50.0)
     upright = rings.ring_opening((5.0, 7.0), (0.0, 1.0), 100.0, 0.0, 50.0)
     assert (upright.ia, upright.ib) == (0.0, 50.0)
+
+
+def outline_points(opening, count=64, angle=0.0):
+    """Points along a rounded rectangle's outline (rotated by `angle` about its centre)."""
+    pts = []
+    for k in range(count):
+        t = 2.0 * math.pi * k / count
+        x, y = math.cos(t), math.sin(t)  # a direction; its point on the outline:
+        qx, qy = math.copysign(opening.ia, x), math.copysign(opening.ib, y)
+        px, py = qx + opening.r * x, qy + opening.r * y
+        c, s = math.cos(angle), math.sin(angle)
+        pts.append((opening.cu + c * px - s * py, opening.cv + s * px + c * py))
+    return pts
+
+
+@pytest.mark.parametrize("shape", [
+    rings.RingOpening(1050.0, 300.0, 0.0, 0.0, 120.0),
+    rings.RingOpening(1050.0, 300.0, 55.0, 0.0, 120.0),
+    rings.RingOpening(1050.0, 300.0, 115.0, 60.0, 60.0),
+    rings.RingOpening(1050.0, 300.0, 150.0, 100.0, 0.0),
+])
+def test_a_freecad_hole_is_fitted_as_the_rounded_rectangle_it_is(shape):
+    radii = [shape.r] * 4 if shape.r else []
+    fitted = rings.fitted_opening(outline_points(shape), radii, 1e-6)
+    assert fitted == pytest.approx(shape)
+
+
+def test_a_rotated_slot_or_an_odd_hole_is_not_fitted():
+    slot = rings.RingOpening(1050.0, 300.0, 55.0, 0.0, 120.0)
+    assert rings.fitted_opening(outline_points(slot, angle=0.3), [120.0, 120.0], 1e-3) is None
+    assert rings.fitted_opening(outline_points(slot), [120.0, 90.0], 1e-3) is None
+    triangle = [(0.0, 0.0), (100.0, 0.0), (50.0, 80.0), (25.0, 40.0)]
+    assert rings.fitted_opening(triangle, [], 1e-3) is None
