@@ -154,8 +154,9 @@ def layout(openings, extent, levels, points, strip_width, tol):
     centres), each moved onto a web end or a point between the box's top and bottom it would
     come within RING_MARGIN strip widths of (or kept that far), and shared with a neighbour's
     box, at the middle between the two openings, where the two would come that close. A point
-    above or below the opening inside its box leaves it without a ring; points on the box's
-    top and bottom are vertices of its blocks' sides."""
+    above or below the opening (a stiffener's end, a bracket's corner) brings the box's top or
+    bottom onto it, as points on the box's top and bottom are vertices of its blocks' sides; one
+    nearer the opening than RING_MIN_DEPTH strip widths leaves it without a ring."""
     if not openings or any(o is None for o in openings):
         return None
     u0, u1, v0, v1 = extent
@@ -170,9 +171,12 @@ def layout(openings, extent, levels, points, strip_width, tol):
         bottom = _bound(o.cv - o.hv, -1.0, list(levels), v0, least, tol)
         if top is None or bottom is None:
             return None
+        over = [v for u, v in points if o.cu - o.hu - tol <= u <= o.cu + o.hu + tol]
+        top = min([v for v in over if o.cv + o.hv + tol < v < top - tol] + [top])
+        bottom = max([v for v in over if bottom + tol < v < o.cv - o.hv - tol] + [bottom])
+        if top - (o.cv + o.hv) < least - tol or (o.cv - o.hv) - bottom < least - tol:
+            return None  # something meets the web right above or below the opening
         between = [u for u, v in points if bottom + tol < v < top - tol]
-        if any(o.cu - o.hu - tol <= u <= o.cu + o.hu + tol for u in between):
-            return None  # something meets the web above or below the opening, in its box
         stand_off = 0.5 * ((top - o.cv - o.hv) + (o.cv - o.hv - bottom))
         left = _side(o.cu - o.hu, -1.0, stand_off, [u0] + between, margin, tol, least)
         right = _side(o.cu + o.hu, 1.0, stand_off, [u1] + between, margin, tol, least)

@@ -96,6 +96,9 @@ def test_points_on_the_box_edge_are_harmless_and_beside_it_the_box_makes_room():
 
 def test_a_hole_crossed_by_a_plate_or_at_the_web_edge_takes_no_ring():
     assert rings.layout([circle(1050.0)], WEB, LEVELS, [(1050.0, 440.0)], STRIP, TOL) is None
+    # a stiffener ending 60 mm over a hole whose box would reach the web's edge: its top
+    (ring,) = rings.layout([circle(1050.0, r=140.0)], WEB, LEVELS, [(1000.0, 500.0)], STRIP, TOL)
+    assert ring.box[3] == pytest.approx(500.0)
     assert rings.layout([circle(1050.0, cv=130.0)], WEB, LEVELS, [], STRIP, TOL) is None
     assert rings.layout([circle(1050.0), None], WEB, LEVELS, [], STRIP, TOL) is None
 
