@@ -237,7 +237,7 @@ class MeshOptions:
         (), "--refinement-sequence", _number(0.2, 5.0, each=True),
         "size factors of boundary-controlled refinements to try after the first mesh (e.g. "
         "0.9,0.8); the most regular quads within 1 point of xi, then the fewest nodes, is kept")
-    # the 21 corpus CI seeds at 0.9,0.8: lambda +0..+4.4 but elements +0..24 %, time 2-3x:
+    # the 21 corpus CI seeds at 0.9,0.8: lambda -0.25..+4.4 but elements +0..29 %, time 2-3x:
     # quality bought with elements, so off (docs/SIZING.md section 8)
     processes: int = _option(
         2, "--processes", _number(1, 64, kind=int),
