@@ -64,10 +64,7 @@ def window_screenshot(name, panel_width=460):
         mw.resizeDocks(docks[:1], [panel_width], QtCore.Qt.Horizontal)
     process_events(0.3)
     shot = mw.grab()
-    viewports = [w for w in mw.findChildren(QtWidgets.QWidget)
-                 if w.isVisible() and w.metaObject().className() in (
-                     "QtGLWidget", "QuarterWidget", "SIM::Coin3D::Quarter::QuarterWidget",
-                     "Gui::View3DInventorViewer")]
+    viewports = [w for w in mw.findChildren(QtWidgets.QWidget) if _is_viewport(w)]
     if viewports:
         target = max(viewports, key=lambda w: w.width() * w.height())
         image = SCREENSHOTS / (name + "_view.png")
@@ -80,6 +77,17 @@ def window_screenshot(name, panel_width=460):
     path = SCREENSHOTS / (name + ".png")
     assert shot.save(str(path))
     return path
+
+
+def _is_viewport(widget):
+    """A visible 3D view. A widget a closed panel left to Qt's deleteLater can still be listed
+    by findChildren and be gone by the time it is asked (RuntimeError: already deleted)."""
+    try:
+        return widget.isVisible() and widget.metaObject().className() in (
+            "QtGLWidget", "QuarterWidget", "SIM::Coin3D::Quarter::QuarterWidget",
+            "Gui::View3DInventorViewer")
+    except RuntimeError:
+        return False
 
 
 def process_gone(pid, timeout=2.0):
