@@ -77,10 +77,13 @@ class WebSplit:
         self.strip_width = self.height / strips
         self.rectangular = self._is_box(uv)
         self.corner_uv = uv
-        self.opening_boxes = [self._opening_box(dictionary, plate, o) for o in plate.openings]
+        frame = dictionary.plate_frame(plate)
+        outlines = [self._outline_uv(o, frame) for o in plate.openings]
+        self.opening_boxes = [(p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max())
+                              for p in outlines]
         self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
-        self.ring_openings = ([self._ring_opening(dictionary, plate, o) for o in plate.openings]
-                              if rings else [])
+        self.ring_openings = ([self._ring_opening(frame, o, p)
+                               for o, p in zip(plate.openings, outlines)] if rings else [])
         self.levels = [self.v0 + k * self.strip_width for k in range(1, strips)]
         self.crossings, self.crossing_points = self._crossings(dictionary, points)
         self.plate_id = plate.id
@@ -96,8 +99,7 @@ class WebSplit:
         xyz = points if points is not None else np.array(
             list(dictionary.points.values()), dtype=float).reshape(-1, 3)
         normal = np.cross(self.ex, self.ey)
-        span = self.u1 - self.u0
-        tol = max(dictionary.tolerance, 1e-6 * span)
+        tol = self.tolerance
         off = np.abs((xyz - self.origin) @ normal) <= tol
         u = (xyz - self.origin) @ self.ex
         v = (xyz - self.origin) @ self.ey
@@ -166,39 +168,31 @@ class WebSplit:
         on_v = np.isclose(uv[:, 1], self.v0, atol=tol) | np.isclose(uv[:, 1], self.v1, atol=tol)
         return len(uv) == 4 and bool(np.all(on_u & on_v))
 
-    def _opening_box(self, dictionary, plate, opening):
+    def _outline_uv(self, opening, frame):
+        """(N, 2) points along an opening's outline in this web's frame."""
         from ..core.validation import _sample
 
-        frame = dictionary.plate_frame(plate)
-        pts = np.vstack([_sample(s, 32) for s in opening.segments(frame)])
-        u = (pts - self.origin) @ self.ex
-        v = (pts - self.origin) @ self.ey
-        return u.min(), u.max(), v.min(), v.max()
+        pts = np.vstack([_sample(s, 32) for s in opening.segments(frame)]) - self.origin
+        return np.column_stack((pts @ self.ex, pts @ self.ey))
 
-    def _ring_opening(self, dictionary, plate, opening):
+    def _ring_opening(self, frame, opening, outline):
         """core.rings.RingOpening of an opening in this web's frame: a parametric one from its
-        parameters, an outline (a FreeCAD face's hole) by fitting its points, else None."""
+        parameters, an outline (a FreeCAD face's hole) by fitting its points (`outline`, in
+        this frame), else None."""
         if not isinstance(opening, ParametricOpening):
-            return self._fitted_opening(dictionary, plate, opening)
-        origin, fx, fy = dictionary.plate_frame(plate)
+            try:
+                radii = [arc_geometry(*s.points)[1] for s in opening.segments(frame)
+                         if s.kind == "arc"]
+            except ValueError:
+                return None
+            return rings.fitted_opening([tuple(p) for p in outline], radii, self.tolerance)
+        origin, fx, fy = frame
         a, b, r = opening.sides()
         phi = math.radians(opening.phi)
         centre = origin + opening.x * fx + opening.y * fy - self.origin
         axis = math.cos(phi) * fx + math.sin(phi) * fy
         return rings.ring_opening((float(centre @ self.ex), float(centre @ self.ey)),
                                   (float(axis @ self.ex), float(axis @ self.ey)), a, b, r)
-
-    def _fitted_opening(self, dictionary, plate, opening):
-        from ..core.validation import _sample
-
-        segments = opening.segments(dictionary.plate_frame(plate))
-        try:
-            radii = [arc_geometry(*s.points)[1] for s in segments if s.kind == "arc"]
-        except ValueError:
-            return None
-        pts = np.vstack([_sample(s, 16) for s in segments]) - self.origin
-        uv = np.column_stack((pts @ self.ex, pts @ self.ey))
-        return rings.fitted_opening([tuple(p) for p in uv], radii, self.tolerance)
 
     @property
     def rings(self):
@@ -586,20 +580,14 @@ def dangling_junctions(dictionary, webs, tol, reach):
 
 
 def _inside(polygon, u, v, tol):
-    """Points (u, v) strictly inside a convex or simple polygon, farther than tol from its
-    sides (crossing number, then the distance to every side)."""
-    inside = np.zeros(len(u), dtype=bool)
-    near = np.zeros(len(u), dtype=bool)
-    for (ua, va), (ub, vb) in zip(polygon, np.roll(polygon, -1, axis=0)):
-        crosses = (va > v) != (vb > v)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            at = ua + (v - va) * (ub - ua) / (vb - va)
-        inside ^= crosses & (u < at)
-        side = np.array([ub - ua, vb - va])
-        span = float(side @ side) or 1.0
-        t = np.clip(((u - ua) * side[0] + (v - va) * side[1]) / span, 0.0, 1.0)
-        near |= np.hypot(u - (ua + t * side[0]), v - (va + t * side[1])) <= tol
-    return inside & ~near
+    """Points (u, v) strictly inside a simple polygon, farther than tol from its sides."""
+    from ..core import validation
+
+    pts = np.column_stack((u, v))
+    if not len(pts):
+        return np.zeros(0, dtype=bool)
+    return validation._inside(polygon, pts) & (
+        validation._distance_to_outline(polygon, pts, tol) > tol)
 
 
 def _ray_hits(polygon, u, v, du, dv):

@@ -677,7 +677,7 @@ class _Reader:
                 continue
             made.append(ends)
         for k, ends in enumerate(made):
-            rid = rod_id if len(made) == 1 else "{}.{}".format(rod_id, k + 1)
+            rid = part_id(rod_id, k, len(made))
             rid = self.unique(rid, self.result.rods, label)
             self.result.rods[rid] = Rod(rid, ends, kind=kind, profile=props.get("profile"))
 
@@ -696,27 +696,39 @@ class _Reader:
         if shape is None or shape.isNull():
             return
         base = props.get("id") or label
-        solids = shape.Solids
-        in_solids = {f.hashCode() for solid in solids for f in solid.Faces}
+        solids, faces = solids_and_faces(shape)
         for k, solid in enumerate(solids):
-            sid = base if len(solids) == 1 else "{}.{}".format(base, k + 1)
+            sid = part_id(base, k, len(solids))
             self.add_solid(solid, label, sid, props)
         face_edges = {e.hashCode() for f in shape.Faces for e in f.Edges}
-        faces = [f for f in shape.Faces if f.hashCode() not in in_solids]
         free_edges = [e for e in shape.Edges if e.hashCode() not in face_edges]
         edge_vertices = {v.hashCode() for e in shape.Edges for v in e.Vertexes}
         free_vertices = [v for v in shape.Vertexes if v.hashCode() not in edge_vertices]
         for k, face in enumerate(faces):
-            pid = base if len(faces) == 1 else "{}.{}".format(base, k + 1)
+            pid = part_id(base, k, len(faces))
             pid = self.unique(pid, self.result.plates, label)
             self.add_face(face, label, pid, props)
         for k, edge in enumerate(free_edges):
-            rid = base if len(free_edges) == 1 else "{}.{}".format(base, k + 1)
+            rid = part_id(base, k, len(free_edges))
             self.add_free_edge(edge, label, rid, props)
         for k, vertex in enumerate(free_vertices):
-            vid = base if len(free_vertices) == 1 else "{}.{}".format(base, k + 1)
+            vid = part_id(base, k, len(free_vertices))
             vid = self.unique(vid, self.result.response_points, label)
             self.result.response_points[vid] = np.array(vertex.Point, dtype=float)
+
+
+def part_id(base, k, count):
+    """The id of the k-th of `count` plates (rods, points) one object's shape gives: its own id
+    alone, else id.1, id.2, ... (the reader may still rename a taken id: Reader.unique)."""
+    return base if count == 1 else "{}.{}".format(base, k + 1)
+
+
+def solids_and_faces(shape):
+    """(its solids, its faces that bound none of them): what the reader takes as thin solids
+    and as plates."""
+    solids = shape.Solids
+    in_solids = {f.hashCode() for solid in solids for f in solid.Faces}
+    return solids, [f for f in shape.Faces if f.hashCode() not in in_solids]
 
 
 def _arc_to_lines(points):

@@ -122,7 +122,7 @@ class Model:
         self.curve_role = {int(self.curves[c_perm[i]]): refined.edge_role[i]
                            for i in range(len(c_perm))}
         self.ring_depth = {}  # ring block -> {side index of each diagonal: the ring's depth}
-        self.ring_sides = {}  # ring block -> (box side, outline side, outline curves' shares)
+        self.ring_sides = {}  # ring block -> (outline side, its curves' shares)
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
@@ -206,11 +206,9 @@ class Model:
         if any(not self.straight.get(abs(c), False) for c in signed) and (
                 len(signed) != 4 or gmsh.model.getType(2, s) == "Plane"):
             return None  # a curved 4-sided face (a bilge) is mapped side by side
-        n = len(signed)
-        loop = self._loop(signed)
-        if loop is None:
+        starts = self._loop(signed)
+        if starts is None:
             return None
-        starts = loop[0]
         xyz = np.array([self.points[p] for p in starts])
         prev = np.roll(xyz, 1, axis=0) - xyz
         nxt = np.roll(xyz, -1, axis=0) - xyz
@@ -223,10 +221,7 @@ class Model:
         off_square = np.max(np.abs(angles[corners] - 90.0))
         if off_square > MAPPED_ANGLE_TOLERANCE:
             return None
-        sides = []
-        for k in range(4):
-            i0, i1 = corners[k], corners[(k + 1) % 4]
-            sides.append([abs(signed[(i0 + j) % n]) for j in range((i1 - i0) % n)])
+        sides = _sides(signed, corners)
         if off_square > SKEWED_CORNER and min(
                 sum(self.length[c] for c in side) for side in sides) >= (
                 SKEWED_ELEMENTS * self.refined.max_size) and gmsh.model.getType(2, s) == "Plane":
@@ -236,8 +231,8 @@ class Model:
         return [starts[i] for i in corners], sides
 
     def _loop(self, signed):
-        """(start, end) vertex of each curve of a loop in its order, or None where the curves
-        do not join into one loop."""
+        """The start vertex of each curve of a loop in its order, or None where the curves do
+        not join into one loop."""
         n = len(signed)
         starts, ends = [], []
         for c in signed:
@@ -248,23 +243,19 @@ class Model:
             ends.append(ce[1] if c > 0 else ce[0])
         if any(ends[i] != starts[(i + 1) % n] for i in range(n)):
             return None
-        return starts, ends
+        return starts
 
     def _ring_block(self, s, signed, diagonals):
         """A block of an opening's ring (core.rings): its corners are the ends of its two
         diagonals, whatever its sides' shape (a box side, an arc of the outline). Records the
         ring's depth (the least distance between box side and outline, which the diagonals'
         length overstates) for the aspect rule."""
-        loop = self._loop(signed)
+        starts = self._loop(signed)
         n = len(signed)
         corners = sorted({k for d in diagonals for k in (d, (d + 1) % n)})
-        if loop is None or len(corners) != 4:
+        if starts is None or len(corners) != 4:
             return None
-        starts = loop[0]
-        sides = []
-        for k in range(4):
-            i0, i1 = corners[k], corners[(k + 1) % 4]
-            sides.append([abs(signed[(i0 + j) % n]) for j in range((i1 - i0) % n)])
+        sides = _sides(signed, corners)
         across = [k for k, side in enumerate(sides)
                   if len(side) == 1 and self.curve_role.get(side[0]) == "ring"]
         if len(across) != 2 or abs(across[0] - across[1]) != 2:
@@ -279,7 +270,7 @@ class Model:
         depth = min(_distance_to_polyline(outline_line, box_line),
                     _distance_to_polyline(box_line, outline_line))
         self.ring_depth[s] = {k: depth for k in across}
-        self.ring_sides[s] = (box, outline, self._shares(box_line, vertices[outline]))
+        self.ring_sides[s] = (outline, self._shares(box_line, vertices[outline]))
         self.face_rule[s] = "ring"
         return [starts[i] for i in corners], sides
 
@@ -312,6 +303,15 @@ class Model:
         return shares / shares.sum()
 
 
+def _sides(signed, corners):
+    """The 4 sides of a loop of curves `signed` between its `corners` (loop indices), each as
+    the list of its curves."""
+    n = len(signed)
+    return [[abs(signed[(corners[k] + j) % n]) for j in range((corners[(k + 1) % 4]
+                                                                 - corners[k]) % n)]
+            for k in range(4)]
+
+
 def _distance_to_polyline(points, line):
     """Least distance from any of `points` (P, 3) to the polyline `line` (L, 3)."""
     a, b = line[:-1], line[1:]
@@ -340,7 +340,7 @@ def balance_rings(model, mapped, seg):
     44.6 and 135.4 deg). The outline's curves bound no other meshed face, so nothing else
     changes. The side's total stays: a slot's 110 mm straight side may get 1 segment of a 30
     mm deep ring (edge ratio 0.3), where one more would carry finer spacing up the web."""
-    for s, (_, outline, shares) in model.ring_sides.items():
+    for s, (outline, shares) in model.ring_sides.items():
         sides = mapped.get(s, (None, None))[1]
         if sides is None or len(sides[outline]) < 2:
             continue
@@ -641,20 +641,21 @@ def surface_scores(shots, known):
         return {}
     points = [_corner_points(shots[s], known) for s in surfaces]
     score = np.zeros(len(surfaces))
-    for k, (metrics, limit, width, weight) in enumerate(((quality.quad_metrics, 1.0 / 3.0, 4,
-                                                          0.0),
-                                                         (quality.triangle_metrics, 0.2, 3,
-                                                          0.3))):
+    for k, (metrics, limit, width, weight) in enumerate((
+            (quality.quad_metrics, quality.CS_QUAD_RATIO, 4, 0.0),
+            (quality.triangle_metrics, quality.CS_TRIANGLE_RATIO, 3, 0.3))):
         owner = np.concatenate([np.full(len(p[k]), i) for i, p in enumerate(points)])
         if not len(owner):
             continue
         corners = np.concatenate([p[k] for p in points]).reshape(-1, 3)
         angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
         ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
-        good = np.all((angles >= 45.0) & (angles <= 135.0), axis=1) & (ratio >= limit)
+        good = np.all((angles >= quality.CS_MIN_ANGLE) & (angles <= quality.CS_MAX_ANGLE),
+                      axis=1) & (ratio >= limit)
         irregular = 0.0
         if width == 4:
-            irregular = IRREGULAR_WEIGHT * ~np.all((angles > 80.0) & (angles < 100.0), axis=1)
+            irregular = IRREGULAR_WEIGHT * ~np.all((angles > quality.REGULAR_MIN_ANGLE)
+                                                   & (angles < quality.REGULAR_MAX_ANGLE), axis=1)
         score += np.bincount(owner, weights=(~good) + weight + irregular,
                              minlength=len(surfaces))
     return dict(zip(surfaces, score.tolist()))

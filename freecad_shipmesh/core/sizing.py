@@ -105,9 +105,9 @@ def across_spacing(length, sides, target, pair, span=None):
     mean length of the other two sides over the count their own sizes ask for."""
     other = (1, 3) if pair == (0, 2) else (0, 2)
     lengths = side_lengths(length, sides, span)
-    span = 0.5 * (lengths[other[0]] + lengths[other[1]])
+    across = 0.5 * (lengths[other[0]] + lengths[other[1]])
     size = min(target(c) for j in other for c in sides[j])
-    return span / max(1, int(round(span / size)))
+    return across / max(1, int(round(across / size)))
 
 
 def is_sliver(length, sides, fine):

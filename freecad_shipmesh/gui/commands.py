@@ -302,8 +302,9 @@ def make_fem_analysis(obj, open_in_fem=True):
             helper.ViewObject.Visibility = False  # the FemMesh shows the same, meshed
     if open_in_fem:
         open_analysis(built.analysis)
-    if fem_export.beams_without_section(built):
-        offer_inp(obj, fem_export.beams_without_section(built))
+    unsectioned = fem_export.beams_without_section(built)
+    if unsectioned:
+        offer_inp(obj, unsectioned)
     return built
 
 
@@ -419,16 +420,14 @@ def kind_colours(objects, warnings=None):
     for obj in objects:
         shape = obj.Shape
         base = getattr(obj, shapes.ID_PROPERTY, "") or obj.Label
-        solids = shape.Solids
-        in_solids = {f.hashCode() for solid in solids for f in solid.Faces}
-        faces = [f for f in shape.Faces if f.hashCode() not in in_solids]
+        solids, faces = shapes.solids_and_faces(shape)
         colours = {}
         for k, face in enumerate(faces):
-            kind = found.get(base if len(faces) == 1 else "{}.{}".format(base, k + 1))
+            kind = found.get(shapes.part_id(base, k, len(faces)))
             if kind:
                 colours[face.hashCode()] = KIND_COLOURS.get(kind["kind"])
         for k, solid in enumerate(solids):
-            sid = base if len(solids) == 1 else "{}.{}".format(base, k + 1)
+            sid = shapes.part_id(base, k, len(solids))
             kind = found.get(sid)
             colour = KIND_COLOURS.get(kind["kind"]) if kind else (
                 KIND_COLOURS["stiffener"] if sid in bars else None)
