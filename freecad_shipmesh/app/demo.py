@@ -14,9 +14,10 @@ from . import pipeline  # noqa: E402
 from . import shapes  # noqa: E402
 
 
-def run_demo(outdir, options, elements=12000, progress=None, gmsh=None):
+def run_demo(outdir, options, elements=12000, progress=None, gmsh=None, fine_zones=()):
     """Write sample.json, sample.FCStd, the round-tripped dictionary and the mesh with its
-    report into outdir; return the report dict. ``gmsh``: as for ``pipeline.run``."""
+    report into outdir; return the report dict. ``gmsh`` and ``fine_zones``: as for
+    ``pipeline.run``."""
     progress = progress or pipeline.Progress()
     say = progress.stage("load")
     os.makedirs(outdir, exist_ok=True)
@@ -36,4 +37,5 @@ def run_demo(outdir, options, elements=12000, progress=None, gmsh=None):
     say(1.0, "sample {}: {} -> FreeCAD ({}) -> dictionary {}".format(
         d.name, counts, fcstd, "identical counts" if counts == counts_back else counts_back))
     formats.dump(back, os.path.join(outdir, "sample_from_freecad.json"))
-    return pipeline.run(fcstd, outdir, options, progress, dictionary=back, gmsh=gmsh)
+    return pipeline.run(fcstd, outdir, options, progress, dictionary=back, gmsh=gmsh,
+                        fine_zones=fine_zones)

@@ -187,10 +187,12 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
                   "refinement": refined.report, "elements": elements}, refined
 
 
-def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
+def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None,
+        fine_zones=()):
     """The whole headless job; returns the report dict written to OUTDIR/report.json.
     ``gmsh``: as for ``mesh_dictionary`` (``main`` starts it first, so its imports overlap
-    this process's).
+    this process's). ``fine_zones``: core.zones.FineZone added to the input's own (the
+    command line's --fine-zone).
 
     OUTDIR gets the whole result or keeps what it had (core.outdir): the files are written
     into a staging folder and swapped in at the end, also when a conformity check fails (the
@@ -199,11 +201,12 @@ def run(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
     from ..core.outdir import ResultDir
 
     if ResultDir.of_staging(outdir) is not None:
-        return write_result(input_path, outdir, options, progress, dictionary, gmsh)
+        return write_result(input_path, outdir, options, progress, dictionary, gmsh,
+                            fine_zones)
     with ResultDir(outdir) as result:
         try:
             report = write_result(input_path, result.staging, options, progress, dictionary,
-                                  gmsh or _gmsh_in(result.scratch))
+                                  gmsh or _gmsh_in(result.scratch), fine_zones)
         except ConformityError:
             result.commit()
             raise
@@ -231,11 +234,13 @@ def _gmsh_in(folder):
     return GmshProcess.start(parent=folder)
 
 
-def write_result(input_path, outdir, options, progress=None, dictionary=None, gmsh=None):
+def write_result(input_path, outdir, options, progress=None, dictionary=None, gmsh=None,
+                 fine_zones=()):
     """run()'s work: every output written into the folder ``outdir`` (a staging folder)."""
     from ..core import bounds
     from ..core import report as report_mod
     from ..core import validation
+    from ..core import zones
     from . import kinds
 
     options.validate()  # OptionError: a caller's options outside their domain
@@ -246,7 +251,9 @@ def write_result(input_path, outdir, options, progress=None, dictionary=None, gm
     warnings = []
     if dictionary is None:
         dictionary = load_input(input_path, options, warnings)
+    dictionary.fine_zones = list(dictionary.fine_zones) + list(fine_zones)
     warnings += validation.check(dictionary)
+    fine_zones = zones.resolved(dictionary.fine_zones, dictionary)  # DictionaryError: bad input
     bounds.check(dictionary, options)  # OptionError: too many elements for the cap or memory
     t_load = time.perf_counter() - t0
     progress.loaded(dictionary, options, time.perf_counter() - progress.t0)
@@ -255,6 +262,10 @@ def write_result(input_path, outdir, options, progress=None, dictionary=None, gm
         len(dictionary.response_points),
         ", {} warnings".format(len(warnings)) if warnings else ""))
     say(1.0, "kinds: {}".format(kinds.summary(dictionary)))
+    for given, zone in zip(dictionary.fine_zones, fine_zones):
+        say(1.0, "{}: fine-mesh zone at ({}), size {:g} mm{}, radius {:g} mm".format(
+            zone.name, ", ".join("{:g}".format(v) for v in zone.at), zone.size,
+            " (t)" if given.size is None else "", zone.radius))
     mesh, result, refined = mesh_dictionary(dictionary, options, progress, outdir,
                                             options.formats, gmsh)
     timings = dict(result["timings"], load=t_load)
@@ -269,6 +280,9 @@ def write_result(input_path, outdir, options, progress=None, dictionary=None, gm
              "mesher": result["mesher"], "exports": exports,
              "plate_kinds": kinds.plate_kinds(dictionary),
              "thickness_defaults": thickness_defaults(mesh, dictionary, options, say)}
+    if fine_zones:
+        extra["fine_zones"] = zones.zone_rows(mesh, fine_zones, result["elements"],
+                                              refined.fine_zones or None)
     timings["total"] = time.perf_counter() - progress.t0  # for the page's timings table
     with writing(os.path.join(outdir, "report.html")) as path:
         report_mod.write_report_html(path, mesh, result["elements"], options=options,
@@ -371,6 +385,22 @@ def _add_options(parser):
                        .replace("%", "%%"))
     parser.add_argument("--progress-format", choices=["text", "json"], default="text",
                         help="stderr progress as text lines or one JSON object a line")
+    parser.add_argument("--fine-zone", dest="fine_zones", action="append", type=_fine_zone,
+                        metavar="X,Y,Z[,SIZE[,RADIUS]]",
+                        help="a fine-mesh zone at the point X,Y,Z (mm): elements of SIZE mm "
+                        "(default 50; t: the thickness of the plate there) within RADIUS mm "
+                        "(default 10 x SIZE); repeatable; added to the input's zones. Write "
+                        "--fine-zone=-100,0,0 where X is negative")
+
+
+def _fine_zone(text):
+    """argparse's type= for --fine-zone: core.zones.parse_cli, the error in argparse's terms."""
+    from ..core import zones
+
+    try:
+        return zones.parse_cli(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _metavar(domain):
@@ -628,15 +658,18 @@ def _job(args, options, progress, gmsh, result):
     from ..core.outdir import describe
     from ..freecad_path import ensure_freecad
 
+    zones = tuple(getattr(args, "fine_zones", None) or ())
     try:
         ensure_freecad()
         try:
             if args.command == "demo":
                 from . import demo
 
-                report = demo.run_demo(result.staging, options, args.elements, progress, gmsh)
+                report = demo.run_demo(result.staging, options, args.elements, progress, gmsh,
+                                       zones)
             else:
-                report = run(args.input, result.staging, options, progress, gmsh=gmsh)
+                report = run(args.input, result.staging, options, progress, gmsh=gmsh,
+                             fine_zones=zones)
         except ConformityError as exc:
             result.commit()
             progress.emit("error", 1.0, "meshing failed: {}".format(exc))

@@ -22,6 +22,8 @@ from ..core import bounds  # noqa: E402
 from ..core import forked  # noqa: E402
 from ..core import junctions  # noqa: E402
 from ..core import rings  # noqa: E402
+from ..core import zone_boxes  # noqa: E402
+from ..core import zones  # noqa: E402
 from ..core.dictionary import DictionaryError  # noqa: E402
 from ..core.dictionary import ParametricOpening  # noqa: E402
 from ..core.dictionary import arc_geometry  # noqa: E402
@@ -444,6 +446,7 @@ class FuseInputs:
         self.rods = []
         self.point_ids = []
         self.vertices = []
+        self.zones = []  # core.zone_boxes.ZoneBox of each fine-mesh zone
 
     def input_area(self):
         """Sum of the plate faces' areas."""
@@ -517,6 +520,10 @@ def fuse_inputs(dictionary, options=None, say=None, workers=None):
         out.faces = [out.faces[k] for k in keep]
         if out.face_areas is not None:
             out.face_areas = [out.face_areas[k] for k in keep]
+    if dictionary.fine_zones:
+        coarse = sizing(dictionary, out.webs, options)[1]
+        out.zones, zone_lines = fine_zone_lines(dictionary, out, coarse)
+        out.lines += zone_lines
     out.rod_ids = list(dictionary.rods)
     out.rods = [shapes.rod_edge(dictionary, dictionary.rods[rid]) for rid in out.rod_ids]
     out.point_ids = list(dictionary.response_points)
@@ -634,6 +641,88 @@ def _split_webs(dictionary, options, out):
         out.webs[pid] = split
     out.snapped_ends = snap_strip_ends(list(out.webs.values()), options.snap_strip_corners,
                                        out.tolerance, junctions.strip_lines(dictionary))
+
+
+def _structure_segments(dictionary, out):
+    """(K, 2, 3): every straight line of the structure a zone's box may snap onto: plate
+    sides, rods, openings' straight sides, web strip lines and virtual stiffeners."""
+    pairs = []
+    for plate in dictionary.plates.values():
+        corners = dictionary.corner_array(plate)
+        pairs.extend(zip(corners, np.roll(corners, -1, axis=0)))
+        frame = dictionary.plate_frame(plate)
+        for opening in plate.openings:
+            pairs.extend((s.points[0], s.points[-1]) for s in opening.segments(frame)
+                         if s.kind == "line")
+    pairs.extend(dictionary.rod_array(r) for r in dictionary.rods.values())
+    for _, _, edge in out.lines:
+        pairs.append((_np(edge.Vertexes[0].Point), _np(edge.Vertexes[-1].Point)))
+    return np.array(pairs, dtype=float).reshape(-1, 2, 3)
+
+
+def _np(vector):
+    return np.array([vector.x, vector.y, vector.z], dtype=float)
+
+
+def _on_cube_face(face, lo, hi, tol):
+    """Whether a plane face lies in the plane of one of the box's faces (its section with the
+    box would be the overlap's whole outline, not a cut)."""
+    box = face.BoundBox
+    flat = [(box.XMin, box.XMax), (box.YMin, box.YMax), (box.ZMin, box.ZMax)]
+    return any(b - a <= tol and (abs(a - lo[k]) <= tol or abs(a - hi[k]) <= tol)
+               for k, (a, b) in enumerate(flat))
+
+
+def _cut_lines(face, lo, hi, tol):
+    """The edges along which the box [lo, hi] cuts a plate face, less those on the face's own
+    outline (an opening's side the box runs along)."""
+    if _on_cube_face(face, lo, hi, tol):
+        return []
+    size = np.asarray(hi) - np.asarray(lo)
+    cube = Part.makeBox(float(size[0]), float(size[1]), float(size[2]), _vec(lo))
+    out = []
+    for edge in face.section(cube).Edges:
+        middle = edge.valueAt(0.5 * (edge.FirstParameter + edge.LastParameter))
+        if min(e.distToShape(Part.Vertex(middle))[0] for e in face.Edges) > tol:
+            out.append(edge)
+    return out
+
+
+def fine_zone_lines(dictionary, out, coarse):
+    """(ZoneBox of each fine-mesh zone, the lines that cut the plates along the zones'
+    boxes): core.zone_boxes lays each box out; every plate face through the inner or the
+    transition cube is cut along it, and each straight corner of an opening and each line
+    ending inside the plate within the inner cube are carried out to it
+    (zone_boxes.corner_extensions, end_extensions)."""
+    tol = out.tolerance
+    segments = _structure_segments(dictionary, out)
+    boxes = [zone_boxes.zone_box(z.label(k), z.at, z.size, z.radius, coarse, segments, tol)
+             for k, z in enumerate(zones.resolved(dictionary.fine_zones, dictionary))]
+    lines = []
+    for k, pid in enumerate(out.plate_ids):
+        face = out.faces[k]
+        bb = face.BoundBox
+        f_lo, f_hi = (bb.XMin, bb.YMin, bb.ZMin), (bb.XMax, bb.YMax, bb.ZMax)
+        plate = dictionary.plates[pid]
+        for box in boxes:
+            lo, hi = box.outer
+            if any(f_hi[a] < lo[a] - tol or f_lo[a] > hi[a] + tol for a in range(3)):
+                continue
+            for cube in box.cuts():
+                lines += [(pid, "zone", e) for e in _cut_lines(face, *cube, tol)]
+            origin, ex, ey = dictionary.plate_frame(plate)
+            rays = [zone_boxes.corner_extensions(
+                [s.points for s in opening.segments((origin, ex, ey)) if s.kind == "line"],
+                box, tol) for opening in plate.openings]
+            ends = zone_boxes.end_extensions(segments, origin, np.cross(ex, ey), box, tol)
+            outline = Part.Compound(face.Edges)
+            rays.append([(a, b) for a, b in ends
+                         if Part.Vertex(_vec(a)).distToShape(outline)[0] > tol
+                         and face.isInside(_vec(a), tol, True)])
+            for a, b in (ray for group in rays for ray in group):
+                edge = Part.LineSegment(_vec(a), _vec(b)).toShape()
+                lines += [(pid, "zone", e) for e in face.common(edge).Edges if e.Length > tol]
+    return boxes, lines
 
 
 def _opening_faces(dictionary, out):
@@ -860,6 +949,7 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         report=report,
         plate_normal={pid: _normal(dictionary, p) for pid, p in dictionary.plates.items()},
         split_webs=set(webs),
+        fine_zones=inputs.zones,
     )
 
 

@@ -22,6 +22,7 @@ from ..core.dictionary import OutlineOpening
 from ..core.dictionary import Plate
 from ..core.dictionary import Rod
 from ..core.dictionary import Segment
+from . import fine_zone
 from . import kinds
 from . import midsurface
 
@@ -856,8 +857,15 @@ def _add_object(obj, sink):
     sink.append((key, obj.Label, _global_shape(obj), properties))
 
 
-def _sources(source, sink):
-    """Flatten a selection into (key, label, shape, properties) entries."""
+def _add_zones(doc, zones):
+    """Every fine-mesh zone of ``doc`` into ``zones`` ({document name: [FineZone]}), once."""
+    if doc.Name not in zones:
+        zones[doc.Name] = [fine_zone.zone_of(o) for o in fine_zone.find_fine_zones(doc)]
+
+
+def _sources(source, sink, zones):
+    """Flatten a selection into (key, label, shape, properties) entries; the fine-mesh zones of
+    every document met go into ``zones`` (_add_zones), selected or not."""
     if source is None:
         return
     if isinstance(source, (str, os.PathLike)):
@@ -871,7 +879,7 @@ def _sources(source, sink):
             if opened:
                 doc = FreeCAD.openDocument(path)
             try:
-                _sources(doc, sink)
+                _sources(doc, sink, zones)
             finally:
                 if opened:
                     FreeCAD.closeDocument(doc.Name)
@@ -887,20 +895,43 @@ def _sources(source, sink):
     if isinstance(source, FreeCAD.Document):
         for obj in _document_leaves(source):
             _add_object(obj, sink)
+        _add_zones(source, zones)
         return
     if isinstance(source, (list, tuple, set)):
         for item in source:
-            _sources(item, sink)
+            _sources(item, sink, zones)
+        return
+    if fine_zone.is_fine_zone(source):
+        _add_zones(source.Document, zones)
         return
     if has_shape(source):
         _add_object(source, sink)
+        _add_zones(source.Document, zones)
         return
     if _is_container(source):
         for member in source.Group:
-            _sources(member, sink)
+            _sources(member, sink, zones)
         return
     raise DictionaryError("{}: has no shape to mesh".format(
         getattr(source, "Label", repr(source))))
+
+
+def _reaching(dictionary, found, reader):
+    """The fine-mesh zones that reach a plate of the dictionary read: a zone of the document
+    beside plates the user did not select is left out, with a warning, not an error (a zone
+    given on the command line that reaches no plate is bad input: core.zones.resolved)."""
+    from ..core import zones
+
+    kept = []
+    for zone in found:
+        _, distances = zones.plate_distances(dictionary, zone.at)
+        reach = zone.radius or zones.RADIUS_ELEMENTS * (zone.size or zones.DEFAULT_SIZE)
+        if len(distances) and np.min(distances) <= reach:
+            kept.append(zone)
+        else:
+            reader.warn("{}: reaches no plate of the selection (within {:g} mm), left out"
+                        .format(zone.name or "a fine-mesh zone", reach))
+    return kept
 
 
 def dictionary_from_document(source, web_ratio=core.DEFAULT_WEB_RATIO, default_thickness=None,
@@ -914,9 +945,12 @@ def dictionary_from_document(source, web_ratio=core.DEFAULT_WEB_RATIO, default_t
     saying why.
     Vertices within `tolerance` mm share one point. Warnings go to the `warnings` list when
     given, else to the FreeCAD console.
+    The fine-mesh zones (app.fine_zone) of every document read go to `fine_zones`, whether
+    selected or not: a zone marks a spot of the model, not an object of the selection; a zone
+    that reaches no plate read is left out with a warning (_reaching).
     """
-    items = []
-    _sources(source, items)
+    items, zones = [], {}
+    _sources(source, items, zones)
     reader = _Reader(web_ratio, default_thickness, tolerance, warnings)
     seen = set()
     for key, label, shape, props in items:
@@ -929,6 +963,8 @@ def dictionary_from_document(source, web_ratio=core.DEFAULT_WEB_RATIO, default_t
     if not (result.plates or result.rods or result.response_points):
         raise DictionaryError("nothing meshable selected")
     result.points = reader.index.arrays()
+    result.fine_zones = _reaching(result, [z for found in zones.values() for z in found],
+                                  reader)
     kinds.apply(result, kinds.classify(result, narrow_ratio=web_ratio, fixed=reader.user_kinds))
     if isinstance(source, FreeCAD.Document):
         result.name = source.Label

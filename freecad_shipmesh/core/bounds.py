@@ -7,7 +7,9 @@ coarse size of most plates is 1.5 times that, so real runs measure 0.4 to 1.0 of
 where a plate or a web strip is narrower than the minimum size (the narrow-face rule then spaces
 its long sides at MAX_ASPECT times its width, one element across at least), plus the rings of
 elements around each opening (its arcs take the opening rule's size, finer than the minimum
-size on small openings, and the mesh grades out from them).
+size on small openings, and the mesh grades out from them), plus each fine-mesh zone's box
+(core.zone_boxes): the cube's cross-section in every plate that meets it at the zone's size,
+and as much again for its transition.
 """
 
 import math
@@ -71,7 +73,7 @@ def _extents(dictionary, plate):
 
 def estimate_elements(dictionary, options, size=None):
     """(elements, parts): the upper estimate of the module docstring and its terms {"area",
-    "narrow", "openings"} (elements each adds). ``size``: the minimum size (default:
+    "narrow", "openings"[, "fine_zones"]} (elements each adds). ``size``: the minimum size (default:
     min_size()). The dictionary must have passed validation.check."""
     size = size or min_size(dictionary, options)
     area = narrow = rings = 0.0
@@ -95,7 +97,24 @@ def estimate_elements(dictionary, options, size=None):
             rings += OPENING_RINGS * max(perimeter / spacing, options.opening_segments)
     parts = {"area": int(math.ceil(area)), "narrow": int(math.ceil(narrow)),
              "openings": int(math.ceil(rings))}
+    if dictionary.fine_zones:
+        parts["fine_zones"] = int(math.ceil(_zone_elements(dictionary)))
     return sum(parts.values()), parts
+
+
+def _zone_elements(dictionary):
+    """Upper count of the fine-mesh zones: for each, (2 radius)^2 / size^2 in every plate whose
+    box meets the zone's cube, twice (the box and its transition)."""
+    from . import zones
+
+    lo = np.array([dictionary.corner_array(p).min(axis=0) for p in dictionary.plates.values()])
+    hi = np.array([dictionary.corner_array(p).max(axis=0) for p in dictionary.plates.values()])
+    total = 0.0
+    for zone in zones.resolved(dictionary.fine_zones, dictionary):
+        at = np.asarray(zone.at, dtype=float)
+        meets = np.all((hi >= at - zone.radius) & (lo <= at + zone.radius), axis=1)
+        total += 2.0 * np.count_nonzero(meets) * (2.0 * zone.radius / zone.size) ** 2
+    return total
 
 
 def _perimeter(opening, frame):
@@ -131,11 +150,15 @@ def check(dictionary, options, available=None):
     elements, parts = estimate_elements(dictionary, options, size)
     terms = "{:,} by area at the minimum size {:.3g} mm, {:,} for narrow faces, {:,} around " \
         "openings".format(parts["area"], size, parts["narrow"], parts["openings"])
+    if "fine_zones" in parts:
+        terms += ", {:,} in fine-mesh zones".format(parts["fine_zones"])
     if elements > options.max_elements:
         raise OptionError(
             "--max-elements: the run would make up to {:,} elements ({}), above the cap of "
-            "{:,}; raise --min-size or --size-factor, or --max-elements".format(
-                elements, terms, options.max_elements))
+            "{:,}; raise {}, or --max-elements".format(
+                elements, terms, options.max_elements,
+                "the fine-mesh zones' size or shrink their radius"
+                if parts.get("fine_zones", 0) > elements / 2 else "--min-size or --size-factor"))
     available = memory_available() if available is None else available
     needed = BASE_BYTES + BYTES_PER_ELEMENT * elements
     if available is not None and needed > available:

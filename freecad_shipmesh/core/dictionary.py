@@ -261,6 +261,7 @@ class ElementDictionary:
     tolerance: float = DEFAULT_TOLERANCE
     units: str = "mm"
     name: str = ""
+    fine_zones: list = dataclasses.field(default_factory=list)  # core.zones.FineZone
 
     def corner_array(self, plate):
         return np.array([self.points[c] for c in plate.corners], dtype=float)

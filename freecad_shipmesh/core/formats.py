@@ -10,6 +10,10 @@ the reference format two, Edges and Stiffeners. A reference stiffener keeps its 
 edge's rod id is EDGE_ID_PREFIX + its id ("E27" for Edges 27), so an edge and a stiffener of one
 id are two rods. write_reference puts each rod back in its section under its own id
 (reference_rod_id). See docs/CONTRACTS.md.
+
+Fine-mesh zones (core.zones) are an optional list in both formats, "fine_zones" in the native
+one and "FineZones" in the reference one, of {"at": [x, y, z], "size": 50 or "t", "radius",
+"name"}; written only where the dictionary has zones, so files without them stay as they were.
 """
 
 import codecs
@@ -17,6 +21,7 @@ import json
 
 import numpy as np
 
+from . import zones
 from .dictionary import DEFAULT_TOLERANCE
 from .dictionary import DictionaryError
 from .dictionary import ElementDictionary
@@ -41,6 +46,7 @@ REFERENCE_KEYS = {
     "MeshMaxSize",
     "DistancesForMeshSize",
     "StiffenerProfiles",
+    "FineZones",
 }
 HOLE_KEYS = {"x", "y", "phi", "a", "b", "r"}
 SURFACE_WITH_HOLES_KEYS = {"id", "thickness", "noneWebFlange", "nodesId", "holes"}
@@ -127,6 +133,8 @@ def _duplicate_problems(data, source):
                     walk(child, "{} opening {}".format(where, k + 1))
                 elif where in ("plates", "rods") and isinstance(child, dict) and "id" in child:
                     walk(child, "{} {}".format(where[:-1], child["id"]))
+                elif where in ("fine_zones", "FineZones"):
+                    walk(child, "fine zone {}".format(k + 1))
                 else:
                     walk(child, "{}[{}]".format(where, k))
 
@@ -300,6 +308,8 @@ def read_reference(data, name=""):
         raise DictionaryError("DistancesForMeshSize: expected a list of lengths")
     hints.strip_widths = [_number(v, "DistancesForMeshSize") for v in distances]
     d.hints = hints
+    if data.get("FineZones") is not None:
+        d.fine_zones = zones.zones_from_json(data["FineZones"], "FineZones")
     return d
 
 
@@ -350,6 +360,8 @@ def write_reference(d):
     out["MeshMinSize"] = d.hints.min_size
     out["MeshMaxSize"] = d.hints.max_size
     out["DistancesForMeshSize"] = list(d.hints.strip_widths)
+    if d.fine_zones:
+        out["FineZones"] = [zones.to_json(z) for z in d.fine_zones]
     return out
 
 
@@ -410,7 +422,7 @@ def write_native(d):
         if r.profile is not None:
             entry["profile"] = r.profile
         rods.append(entry)
-    return {
+    out = {
         "format": NATIVE_FORMAT,
         "version": NATIVE_VERSION,
         "name": d.name,
@@ -425,10 +437,13 @@ def write_native(d):
                        "web_heights": list(d.hints.web_heights),
                        "strip_widths": list(d.hints.strip_widths)},
     }
+    if d.fine_zones:  # only where given: files without zones stay as they were
+        out["fine_zones"] = [zones.to_json(z) for z in d.fine_zones]
+    return out
 
 
 NATIVE_KEYS = {"format", "version", "name", "units", "tolerance", "points", "plates", "rods",
-               "response_points", "mesh_hints"}
+               "response_points", "mesh_hints", "fine_zones"}
 
 
 def _check_type(value, kinds, where):
@@ -530,6 +545,8 @@ def read_native(data):
         strip_widths=[_number(v, "strip_widths")
                       for v in _check_type(hints.get("strip_widths", []), list, "strip_widths")],
     )
+    if data.get("fine_zones") is not None:
+        d.fine_zones = zones.zones_from_json(data["fine_zones"], "fine_zones")
     return d
 
 

@@ -24,6 +24,7 @@ import gmsh
 from . import congruent
 from . import forked
 from . import sizing
+from . import zone_boxes
 from .alignment import ALIGN_MAX_SKEW
 from .alignment import span_height
 from .alignment import align_nodes
@@ -495,6 +496,71 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
             reasons[s] = rule
             del active[s]
     return seg, active
+
+
+def fine_zone_sizes(model, boxes, sizes, candidates):
+    """Apply the fine-mesh zones (core.zone_boxes) to the sizing: every curve inside a zone's
+    box takes the zone's size (curve rule ``zone``); the curves between its box and its
+    transition box are left to Gmsh's Box field (set_zone_field), so the faces they bound are
+    meshed free (face rule ``zone transition``) and leave `candidates`. Returns the set of
+    transition curves: {curve: (segments, the field's sizes along it)}; they are graded
+    (zone_boxes.graded_count), and their counts may still change for parity."""
+    if not boxes:
+        return {}
+    tol = 2.0 * model.refined.tolerance + 1e-6 * model.scale
+    band = {}
+    for c in (int(c) for c in model.curves):
+        bb = gmsh.model.getBoundingBox(1, c)
+        lo, hi = bb[:3], bb[3:]
+        inside = [box.size for box in boxes if box.contains(lo, hi, tol)]
+        if inside:
+            sizes.lower(c, zone_boxes.zone_spacing(model.length[c], min(inside)), "zone")
+        elif any(box.contains(lo, hi, tol, outer=True) and not box.on_outer_face(lo, hi, tol)
+                 for box in boxes if box.outer != box.inner):
+            band[c] = _field_along(c, boxes)
+    for s in (int(s) for s in model.surfaces):
+        if any(abs(c) in band for c in model.surface_curves[s]):
+            candidates.pop(s, None)
+            model.face_rule[s] = "zone transition"
+    return band
+
+
+FIELD_SAMPLES = 9  # points along a transition curve where its field size is read
+
+
+def _field_along(c, boxes):
+    """(segments, field sizes at FIELD_SAMPLES points from start to end) of curve c."""
+    t0, t1 = gmsh.model.getParametrizationBounds(1, c)
+    t = np.linspace(t0[0], t1[0], FIELD_SAMPLES)
+    xyz = np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))])
+    field = zone_boxes.field_size(boxes, xyz)
+    n, _ = zone_boxes.graded_count(arc, field)
+    return n, field
+
+
+def set_zone_field(boxes, coarse):
+    """Gmsh's background size field of the fine-mesh zones: for each, a Box field of the
+    zone's size inside its box growing linearly to `coarse` over the transition's thickness
+    (ZONE_GRADING per element); the smallest of them where they overlap."""
+    if not boxes:
+        return
+    field = gmsh.model.mesh.field
+    tags = []
+    for box in boxes:
+        tag = field.add("Box")
+        field.setNumber(tag, "VIn", box.size)
+        field.setNumber(tag, "VOut", coarse)
+        for k, axis in enumerate("XYZ"):
+            field.setNumber(tag, axis + "Min", box.inner[0][k])
+            field.setNumber(tag, axis + "Max", box.inner[1][k])
+        field.setNumber(tag, "Thickness", box.thickness)
+        tags.append(tag)
+    if len(tags) > 1:
+        smallest = field.add("Min")
+        field.setNumbers(smallest, "FieldsList", tags)
+        tags = [smallest]
+    field.setAsBackgroundMesh(tags[0])
 
 
 def face_rule_counts(model):
@@ -1075,12 +1141,16 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
                                web_curves if strip_sizing else (), options.opening_segments,
                                [c for c, role in model.curve_role.items() if role == "ring"])
     candidates = dict(candidates)
+    band = fine_zone_sizes(model, refined.fine_zones, sizes, candidates)
     loose = loose_ended(model, candidates, sizes) if options.loose_strip_ends else {}
     candidates.update(loose)
     sizing.narrow_faces(sizes, model.length, candidates, loose, model.ring_depth)
     reasons = {}
     seg, mapped = solve_segments(model, candidates, sizes,
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)
+    for c, (n, field) in band.items():
+        seg[c] = n
+        band[c] = field
     info["curve_sizes"] = sizes.counts()
     balance_rings(model, mapped, seg)
     flips = 0
@@ -1091,7 +1161,12 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     info.update(mapped_faces=len(mapped) - len(loose), loose_ended_faces=len(loose),
                 surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
-        gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        if c in band:  # graded through a zone's transition
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
+                                                zone_boxes.progression(band[c], n))
+        else:
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+    set_zone_field(refined.fine_zones, coarse)
     gmsh.model.mesh.generate(1)
     if options.align_nodes and mapped:
         residual = align_nodes(model, {s: face for s, face in mapped.items()
@@ -1110,7 +1185,8 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     for s, (corners, _) in mapped.items():
         gmsh.model.mesh.setTransfiniteSurface(s, "Left", corners)
         gmsh.model.mesh.setRecombine(2, s)
-    gmsh.option.setNumber("Mesh.MeshSizeMin", 0.8 * fine)
+    gmsh.option.setNumber("Mesh.MeshSizeMin", 0.8 * min([fine] + [box.size for box in
+                                                                  refined.fine_zones]))
     gmsh.option.setNumber("Mesh.MeshSizeMax", coarse)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)

@@ -31,6 +31,7 @@ class RefinedStructure:
     report: dict = dataclasses.field(default_factory=dict)
     plate_normal: dict = dataclasses.field(default_factory=dict)  # plate id -> unit normal (3,)
     split_webs: set = dataclasses.field(default_factory=set)  # webs split into strips here
+    fine_zones: list = dataclasses.field(default_factory=list)  # core.zone_boxes.ZoneBox
 
     def __post_init__(self):
         self.face_centroids = np.asarray(self.face_centroids, dtype=float).reshape(-1, 3)

@@ -106,7 +106,7 @@ def report_dict(summary, checks=None, timings=None, options=None, extra=None):
     """The report as a JSON-ready dict: the summary's keys (elements, quads, triangles, nodes,
     beams, eta_bar, xi, tau, lambda, sicn, ..., plates, defects) plus checks, timings
     {load, refine, mesh, quality, total, ...} (seconds; None where not measured), options and
-    whatever ``extra`` adds (e.g. input, version)."""
+    whatever ``extra`` adds (e.g. input, version, fine_zones: core.zones.zone_rows)."""
     out = jsonable(summary)
     out["checks"] = jsonable(checks or {})
     out["timings"] = _timings_dict(timings)
@@ -663,6 +663,40 @@ def _plate_table(plates, face_rules=None):
     return "<table>{}</table>{}".format("".join(rows), note)
 
 
+def _zone_table(rows):
+    """The fine-mesh zones (report.json's fine_zones, core.zones.zone_rows), one row each."""
+    head = ("zone", "point (mm)", "size (mm)", "radius (mm)", "elements", "needs", "triangles",
+            "edges (mm)", "% in 60-120 deg", "transition: elements / needs", "adds about")
+    out = ["<tr>{}</tr>".format("".join("<th>{}</th>".format(_e(h)) for h in head))]
+    for row in rows:
+        edges = "&ndash;" if row.get("edge_min") is None else "{} to {}".format(
+            _fmt(row["edge_min"], "{:.1f}"), _fmt(row.get("edge_max"), "{:.1f}"))
+        cells = ['<td class="l">{}</td>'.format(_e(row.get("name"))),
+                 "<td>{}</td>".format(", ".join(_fmt(v, "{:g}") for v in row.get("at", ()))),
+                 "<td>{}</td>".format(_fmt(row.get("size"), "{:g}")),
+                 "<td>{}</td>".format(_fmt(row.get("radius"), "{:g}")),
+                 "<td>{}</td>".format(_fmt(row.get("elements"), "{:,}")),
+                 "<td>{}</td>".format(_fmt(row.get("needs"), "{:,}")),
+                 "<td>{}</td>".format(_fmt(row.get("triangles"), "{:,}")),
+                 "<td>{}</td>".format(edges),
+                 "<td>{}</td>".format(_fmt(row.get("share_60_120"), "{:.1f}"))]
+        band = row.get("transition") or {}
+        cells += ["<td>{}</td>".format("&ndash;" if not band else "{} / {}".format(
+                      _fmt(band.get("elements"), "{:,}"), _fmt(band.get("needs"), "{:,}"))),
+                  "<td>{}</td>".format(_fmt(band.get("added"), "{:,}") if band
+                                       else "&ndash;")]
+        out.append("<tr>{}</tr>".format("".join(cells)))
+    note = ('<p class="note">Elements whose centre lies within the radius of the point. '
+            "needs: their area over size squared, the elements a fine mesh of the zone's size "
+            "has there; the rules ask for quads of that size, every angle within 60 to 120 "
+            "degrees, no triangles (DOMAIN.md). transition: the elements between the zone's "
+            "box and its transition box, where sizes grow by at most the grading per element "
+            "(docs/SIZING.md section 9), against those the size field asks there; adds about: "
+            "the needs of box and transition less the same area at the coarse size, what the "
+            "zone should cost over the coarse mesh.</p>")
+    return "<table>{}</table>{}".format("".join(out), note)
+
+
 def _how_meshed(refinement, mesher):
     """(label, html) rows saying how the mesh was made, from report.json's refinement and
     mesher entries: what a user checks before trusting (or idealising) it."""
@@ -712,7 +746,8 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
     computed when not given. ``reference`` ("G1", "G2", "W1") highlights the matching targets;
     by default it is guessed from ``source`` (the input path). ``render`` (default
     ``options.render``) switches the mesh view off; ``extra`` (report.json's refinement and
-    mesher entries) adds how the mesh was made. Returns the path."""
+    mesher entries) adds how the mesh was made, and its fine_zones (core.zones.zone_rows) the
+    table of fine-mesh zones. Returns the path."""
     options = options if options is not None else MeshOptions()
     opts = options if isinstance(options, MeshOptions) else None
     if summary is None:
@@ -762,6 +797,11 @@ def write_report_html(path, mesh, quality, options=None, timings=None, summary=N
     parts.append(_plate_table(summary.get("plates", {}),
                               ((extra or {}).get("mesher") or {}).get("face_rules", {}).get(
                                   "plates")))
+
+    zone_rows = (extra or {}).get("fine_zones")
+    if zone_rows:
+        parts.append("<h2>Fine-mesh zones</h2>")
+        parts.append(_zone_table(zone_rows))
 
     how = _how_meshed((extra or {}).get("refinement"), (extra or {}).get("mesher"))
     if how:

@@ -359,6 +359,65 @@ class SetPlateProperties(Command):
         return task_plate.open_panel(objects)
 
 
+class FineZone(Command):
+    name = "ShipMesh_FineZone"
+    menutext = "Fine-mesh zone"
+    tooltip = ("Mark the selected vertices, edges or faces as hot spots (a bracket toe, an "
+               "opening's corner, a stiffener's end): one zone each, meshed with t x t or "
+               "50 x 50 mm elements within 10 elements of the spot")
+
+    def Activated(self):
+        return add_fine_zones(FreeCADGui.Selection.getSelectionEx("", 0))
+
+
+def picked_points(selection):
+    """[(label, point)] of a Gui.Selection.getSelectionEx("", 0) list, in global axes: one per
+    picked vertex, edge or face (app.fine_zone.hot_spot), one per object picked whole; what has
+    no shape (a zone, a result) is left out."""
+    from ..app import fine_zone
+
+    out = []
+    for picked in selection:
+        obj = picked.Object
+        for sub in picked.SubElementNames or ("",):
+            shape = fine_zone.picked_shape(obj, sub)
+            if shape is None:
+                continue
+            where = "{}.{}".format(obj.Label, sub) if sub else obj.Label
+            out.append((where.rstrip("."), fine_zone.hot_spot(shape)))
+    return out
+
+
+def add_fine_zones(selection, doc=None):
+    """One zone per picked point (picked_points), made in one transaction that the zone panel
+    commits (OK) or aborts (Cancel); None, with the reason on the console, when nothing is
+    picked or another task dialog is open."""
+    from . import task_fine_zone
+    from .view_fine_zone import make_zone
+
+    picked = picked_points(selection)
+    if not picked:
+        _warn("select the vertices, edges or faces at the hot spots first (a bracket toe's "
+              "vertex, an opening's corner arc)")
+        return None
+    if FreeCADGui.Control.activeDialog():
+        _warn("close the open task dialog first")
+        return None
+    doc = doc or FreeCAD.ActiveDocument
+    doc.openTransaction("ShipMesh: fine-mesh zone")
+    try:
+        made = []
+        for where, point in picked:
+            zone = make_zone(doc, point)
+            zone.Label = "FineZone {}".format(where)
+            made.append(zone)
+        doc.recompute()
+    except Exception:
+        doc.abortTransaction()
+        raise
+    return task_fine_zone.open_panel(made, transaction_open=True)
+
+
 class ShowKinds(Command):
     name = "ShipMesh_ShowKinds"
     menutext = "Show kinds"
@@ -477,13 +536,13 @@ class OpenReport(Command):
 
 
 COMMANDS = (MeshForClass, HighlightDegenerate, NextDefect, ImportDictionary, Export,
-            MakeFemAnalysis, SetPlateProperties, ShowKinds, OpenReport)
+            MakeFemAnalysis, SetPlateProperties, ShowKinds, FineZone, OpenReport)
 TOOLBAR = ["ShipMesh_ImportDictionary", "ShipMesh_SetPlateProperties", "ShipMesh_ShowKinds",
-           "ShipMesh_MeshForClass",
+           "ShipMesh_FineZone", "ShipMesh_MeshForClass",
            "ShipMesh_HighlightDegenerate", "ShipMesh_NextDefect", "ShipMesh_OpenReport",
            "ShipMesh_Export", "ShipMesh_MakeFemAnalysis"]
 MENU = ["ShipMesh_ImportDictionary", "ShipMesh_SetPlateProperties", "ShipMesh_ShowKinds",
-        "Separator",
+        "ShipMesh_FineZone", "Separator",
         "ShipMesh_MeshForClass", "Separator", "ShipMesh_HighlightDegenerate",
         "ShipMesh_NextDefect", "ShipMesh_OpenReport", "Separator", "ShipMesh_Export",
         "ShipMesh_MakeFemAnalysis"]
@@ -496,7 +555,8 @@ def context_commands():
         return ["ShipMesh_MeshForClass", "ShipMesh_HighlightDegenerate", "ShipMesh_NextDefect",
                 "ShipMesh_OpenReport", "ShipMesh_Export", "ShipMesh_MakeFemAnalysis"]
     if selection:
-        return ["ShipMesh_SetPlateProperties", "ShipMesh_ShowKinds", "ShipMesh_MeshForClass"]
+        return ["ShipMesh_SetPlateProperties", "ShipMesh_ShowKinds", "ShipMesh_FineZone",
+                "ShipMesh_MeshForClass"]
     return []
 
 

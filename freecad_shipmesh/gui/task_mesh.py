@@ -460,6 +460,11 @@ class TaskMeshPanel:
         from ..app import kinds
 
         self.log("kinds: {}".format(kinds.summary(dictionary)))
+        listed = dictionary.fine_zones
+        if listed:
+            names = ", ".join(z.label(k) for k, z in enumerate(listed[:6]))
+            self.log("fine-mesh zones: {} ({}{})".format(len(listed), names,
+                                                         ", ..." if len(listed) > 6 else ""))
         from ..core.options import OptionError
 
         try:
