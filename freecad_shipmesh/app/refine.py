@@ -664,24 +664,21 @@ def _np(vector):
     return np.array([vector.x, vector.y, vector.z], dtype=float)
 
 
-def _on_cube_face(face, lo, hi, tol):
-    """Whether a plane face lies in the plane of one of the box's faces (its section with the
-    box would be the overlap's whole outline, not a cut)."""
+def _cut_lines(face, axis, value, lo, hi, tol):
+    """The edges along which the rectangle of a zone_boxes.ZoneBox.cut_planes cuts a plate
+    face, less those on the face's own outline (an opening's side the box runs along). A face
+    lying in the rectangle's plane is not cut by it (its section would be the overlap's whole
+    outline)."""
     box = face.BoundBox
-    flat = [(box.XMin, box.XMax), (box.YMin, box.YMax), (box.ZMin, box.ZMax)]
-    return any(b - a <= tol and (abs(a - lo[k]) <= tol or abs(a - hi[k]) <= tol)
-               for k, (a, b) in enumerate(flat))
-
-
-def _cut_lines(face, lo, hi, tol):
-    """The edges along which the box [lo, hi] cuts a plate face, less those on the face's own
-    outline (an opening's side the box runs along)."""
-    if _on_cube_face(face, lo, hi, tol):
+    extent = ((box.XMin, box.XMax), (box.YMin, box.YMax), (box.ZMin, box.ZMax))[axis]
+    if extent[1] - extent[0] <= tol and abs(extent[0] - value) <= tol:
         return []
-    size = np.asarray(hi) - np.asarray(lo)
-    cube = Part.makeBox(float(size[0]), float(size[1]), float(size[2]), _vec(lo))
+    corners = [list(lo) for _ in range(4)]
+    u, v = [k for k in range(3) if k != axis]
+    corners[1][u], corners[2][u], corners[2][v], corners[3][v] = hi[u], hi[u], hi[v], hi[v]
+    rectangle = Part.Face(Part.makePolygon([_vec(c) for c in corners + corners[:1]]))
     out = []
-    for edge in face.section(cube).Edges:
+    for edge in face.section(rectangle).Edges:
         middle = edge.valueAt(0.5 * (edge.FirstParameter + edge.LastParameter))
         if min(e.distToShape(Part.Vertex(middle))[0] for e in face.Edges) > tol:
             out.append(edge)
@@ -704,12 +701,18 @@ def fine_zone_lines(dictionary, out, coarse):
         bb = face.BoundBox
         f_lo, f_hi = (bb.XMin, bb.YMin, bb.ZMin), (bb.XMax, bb.YMax, bb.ZMax)
         plate = dictionary.plates[pid]
+        if plate.surface is not None or dictionary.is_warped(plate):
+            continue  # not cut: its sections would be splines, which cost the fuzzy fuse 10x
+            # its time (W1: 0.6 -> 6 s); meshed free on the zone's field (core.mesher)
         for box in boxes:
             lo, hi = box.outer
             if any(f_hi[a] < lo[a] - tol or f_lo[a] > hi[a] + tol for a in range(3)):
                 continue
-            for cube in box.cuts():
-                lines += [(pid, "zone", e) for e in _cut_lines(face, *cube, tol)]
+            for axis, value, r_lo, r_hi in box.cut_planes():
+                if f_hi[axis] < value - tol or f_lo[axis] > value + tol:
+                    continue
+                lines += [(pid, "zone", e) for e in _cut_lines(face, axis, value, r_lo, r_hi,
+                                                                tol)]
             origin, ex, ey = dictionary.plate_frame(plate)
             rays = [zone_boxes.corner_extensions(
                 [s.points for s in opening.segments((origin, ex, ey)) if s.kind == "line"],

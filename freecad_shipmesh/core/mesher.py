@@ -124,6 +124,8 @@ class Model:
                            for i in range(len(c_perm))}
         self.ring_depth = {}  # ring block -> {side index of each diagonal: the ring's depth}
         self.ring_sides = {}  # ring block -> (outline side, its curves' shares)
+        self.zoned = set()  # faces within a fine-mesh zone's transition box: meshed on the
+        # zone's field, never a copy of a congruent face's mesh made without it
         self.straight = {int(c): self._is_straight(int(c), self.curve_ends[int(c)])
                          for c in self.curves}
         self.surface_curves = {}
@@ -500,11 +502,15 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
 
 def fine_zone_sizes(model, boxes, sizes, candidates):
     """Apply the fine-mesh zones (core.zone_boxes) to the sizing: every curve inside a zone's
-    box takes the zone's size (curve rule ``zone``); the curves between its box and its
-    transition box are left to Gmsh's Box field (set_zone_field), so the faces they bound are
-    meshed free (face rule ``zone transition``) and leave `candidates`. Returns the set of
-    transition curves: {curve: (segments, the field's sizes along it)}; they are graded
-    (zone_boxes.graded_count), and their counts may still change for parity."""
+    box takes the zone's size (curve rule ``zone``); the curves reaching into its transition
+    box (not lying on that box's faces, which keep their counts for the faces beyond) are
+    graded on the law of Gmsh's Box field (set_zone_field), and the faces they bound, or that
+    reach into the zone's box without lying in it (a warped plate the refinement does not
+    cut), are meshed free on that field (face rule ``zone transition``) and leave
+    `candidates`. Returns {transition curve: (segments, the field's sizes along it)}: a
+    curve whose size only grows or only shrinks along it takes a geometric progression
+    (zone_boxes.graded_count; its count may still change for parity), one whose size falls
+    and rises again (it passes the zone) takes no count and follows the field."""
     if not boxes:
         return {}
     tol = 2.0 * model.refined.tolerance + 1e-6 * model.scale
@@ -515,11 +521,16 @@ def fine_zone_sizes(model, boxes, sizes, candidates):
         inside = [box.size for box in boxes if box.contains(lo, hi, tol)]
         if inside:
             sizes.lower(c, zone_boxes.zone_spacing(model.length[c], min(inside)), "zone")
-        elif any(box.contains(lo, hi, tol, outer=True) and not box.on_outer_face(lo, hi, tol)
+        elif any(box.reaches(lo, hi, tol, outer=True) and not box.on_outer_face(lo, hi, tol)
                  for box in boxes if box.outer != box.inner):
             band[c] = _field_along(c, boxes)
     for s in (int(s) for s in model.surfaces):
-        if any(abs(c) in band for c in model.surface_curves[s]):
+        bb = gmsh.model.getBoundingBox(2, s)
+        if any(box.reaches(bb[:3], bb[3:], tol, outer=True) for box in boxes):
+            model.zoned.add(s)
+        if any(abs(c) in band for c in model.surface_curves[s]) or any(
+                box.reaches(bb[:3], bb[3:], tol) and not box.contains(bb[:3], bb[3:], tol)
+                for box in boxes):
             candidates.pop(s, None)
             model.face_rule[s] = "zone transition"
     return band
@@ -529,14 +540,17 @@ FIELD_SAMPLES = 9  # points along a transition curve where its field size is rea
 
 
 def _field_along(c, boxes):
-    """(segments, field sizes at FIELD_SAMPLES points from start to end) of curve c."""
+    """(segments, field sizes at FIELD_SAMPLES points from start to end) of curve c; the
+    sizes None where they do not run one way (see fine_zone_sizes)."""
     t0, t1 = gmsh.model.getParametrizationBounds(1, c)
     t = np.linspace(t0[0], t1[0], FIELD_SAMPLES)
     xyz = np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))])
     field = zone_boxes.field_size(boxes, xyz)
     n, _ = zone_boxes.graded_count(arc, field)
-    return n, field
+    steps = np.diff(field)
+    one_way = np.all(steps >= -1e-9) or np.all(steps <= 1e-9)
+    return n, field if one_way else None
 
 
 def set_zone_field(boxes, coarse):
@@ -947,13 +961,13 @@ CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the be
 
 
 def congruent_classes(model, mapped):
-    """Classes (lists of congruent.Member) of the free plane faces whose boundary nodes, and the
-    nodes of their embedded curves and points (told apart), are each other's moved rigidly:
-    the first CONGRUENT_CANDIDATES members are meshed, the best of those meshes (surface_score)
-    is moved onto all the others."""
+    """Classes (lists of congruent.Member) of the free plane faces (outside fine-mesh zones)
+    whose boundary nodes, and the nodes of their embedded curves and points (told apart), are
+    each other's moved rigidly: the first CONGRUENT_CANDIDATES members are meshed, the best of
+    those meshes (surface_score) is moved onto all the others."""
     faces = {}
     for s in (int(s) for s in model.surfaces):
-        if s in mapped or gmsh.model.getType(2, s) != "Plane":
+        if s in mapped or s in model.zoned or gmsh.model.getType(2, s) != "Plane":
             continue
         tags, xyz, _ = gmsh.model.mesh.getNodes(2, s, includeBoundary=True)
         tags, xyz, held = [tags], [xyz], [np.zeros(len(tags), dtype=bool)]
@@ -1161,12 +1175,17 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     info.update(mapped_faces=len(mapped) - len(loose), loose_ended_faces=len(loose),
                 surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
-        if c in band:  # graded through a zone's transition
-            gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
-                                                zone_boxes.progression(band[c], n))
+        if c in band:  # graded through a zone's transition, or left to its field
+            if band[c] is not None:
+                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
+                                                    zone_boxes.progression(band[c], n))
         else:
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
     set_zone_field(refined.fine_zones, coarse)
+    for s in (int(s) for s in model.surfaces):  # Frontal-Delaunay for Quads lays no node
+        # inside a warped (spline) face on the field: W1's zone had 50 x 427 mm quads there
+        if model.face_rule.get(s) == "zone transition" and gmsh.model.getType(2, s) != "Plane":
+            gmsh.model.mesh.setAlgorithm(2, s, ALGORITHMS["frontal"])
     gmsh.model.mesh.generate(1)
     if options.align_nodes and mapped:
         residual = align_nodes(model, {s: face for s, face in mapped.items()

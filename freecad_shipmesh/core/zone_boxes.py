@@ -43,19 +43,22 @@ class ZoneBox:
         """Thickness of the transition layer Gmsh's Box field grades over."""
         return transition_thickness(self.size, self.coarse)
 
-    def cuts(self):
-        """The boxes whose faces cut the plates: the inner cube, the transition cube, and the
-        three slabs that carry the inner cube's faces across the transition (each with the
-        inner extent along one axis, the outer along the others). Those carry every face's
-        plane on through the transition, so that each curve there runs straight away from the
-        box or along it, and its size grows one way (graded_count), never down and up."""
-        if self.outer == self.inner:
-            return [self.inner]
-        out = [self.inner, self.outer]
+    def cut_planes(self):
+        """The rectangles along which the plates are cut, as (axis, value, lo, hi): lo and hi
+        the rectangle's corners (its extent in the other two axes; the axis' own coordinate
+        is `value`). Each face plane of the inner cube and of the transition cube, spanning
+        the transition cube: so the inner cube's faces are carried on across the transition,
+        and each curve there runs straight away from the box or along it, its size growing
+        one way (graded_count), never down and up. Twelve rectangles, none overlapping
+        another (overlapping cuts cost the fuzzy fuse dearly on warped plates)."""
+        lo, hi = (np.asarray(b, dtype=float) for b in self.outer)
+        out = []
         for a in range(3):
-            lo, hi = list(self.outer[0]), list(self.outer[1])
-            lo[a], hi[a] = self.inner[0][a], self.inner[1][a]
-            out.append((tuple(lo), tuple(hi)))
+            values = {self.inner[0][a], self.inner[1][a], self.outer[0][a], self.outer[1][a]}
+            for value in sorted(values):
+                r_lo, r_hi = lo.copy(), hi.copy()
+                r_lo[a] = r_hi[a] = value
+                out.append((a, float(value), tuple(r_lo), tuple(r_hi)))
         return out
 
     def contains(self, lo, hi, tol, outer=False):
@@ -65,6 +68,14 @@ class ZoneBox:
                                                                 else self.inner))
         return bool(np.all(np.asarray(lo) >= box_lo - tol) and np.all(
             np.asarray(hi) <= box_hi + tol))
+
+    def reaches(self, lo, hi, tol, outer=False):
+        """Whether the box [lo, hi] reaches more than `tol` into this zone's inner (or
+        transition) cube: it overlaps the cube, not only touches one of its faces."""
+        box_lo, box_hi = (np.asarray(b, dtype=float) for b in (self.outer if outer
+                                                                else self.inner))
+        return bool(np.all(np.asarray(hi) > box_lo + tol) and np.all(
+            np.asarray(lo) < box_hi - tol))
 
     def on_outer_face(self, lo, hi, tol):
         """Whether [lo, hi] lies flat on one face of the transition cube (a curve the cube's

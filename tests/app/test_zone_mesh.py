@@ -154,3 +154,39 @@ def test_g1_with_the_issues_zone():
     mesh, result, _ = mesh_of(d, FineZone(at=(750.0, 5250.0, 0.0), size=50.0, radius=500.0))
     assert_zone_holds(mesh, result, (750.0, 5250.0, 0.0), 50.0, 500.0)
     assert result["summary"]["lambda"] >= 97.0
+
+
+def test_a_zone_on_a_warped_plate_is_meshed_on_its_field_without_cutting_it():
+    """A warped plate is not cut along the zone's box (its sections would be splines, which
+    cost the fuzzy fuse ten times its time); its face is meshed free on the zone's field."""
+    d = ElementDictionary(name="warped plate")
+    for name, xyz in {"1": (0, 0, 0), "2": (2000, 0, 0), "3": (2000, 1000, 150),
+                      "4": (0, 1000, 0)}.items():
+        d.points[name] = np.array(xyz, dtype=float)
+    d.plates["W"] = Plate("W", ["1", "2", "3", "4"], thickness=10.0)
+    d.hints.min_size, d.hints.max_size = 150.0, 250.0
+    assert d.is_warped(d.plates["W"])
+    at = (1000.0, 500.0, 37.5)  # on the bilinear surface: z = 150 u v
+    mesh, result, refined = mesh_of(d, FineZone(at=at, size=50.0, radius=300.0))
+    assert refined.report["faces"] == 1  # not cut
+    assert result["mesher"]["face_rules"]["faces"] == {"zone transition": 1}
+    quads, _ = near(mesh, at, 250.0)
+    _, length = angles_and_edges(mesh, quads)
+    assert np.count_nonzero(quads) >= 50
+    assert np.median(length.max(axis=1)) <= 1.15 * 50.0 and length.max() <= 1.6 * 50.0
+    assert all(check["passed"] for check in result["checks"].values())
+
+
+def test_w1_warped_faces_in_a_zone_take_the_zones_size():
+    """W1, a zone where warped plates meet skewed ones (4000, 3600, 8400): the warped faces
+    through it are meshed with Frontal-Delaunay, since Frontal-Delaunay for Quads laid no node
+    inside one of them on the field (50 x 427 mm quads). Skewed plates are cut along the
+    axis-aligned box into polygons, meshed free: edges up to 1.4 sizes, some triangles."""
+    d = formats.load(reference_path("W1"))
+    at = (4000.0, 3600.0, 8400.0)
+    mesh, result, _ = mesh_of(d, FineZone(at=at, size=50.0, radius=500.0))
+    quads, _ = near(mesh, at, 450.0)
+    _, length = angles_and_edges(mesh, quads)
+    assert length.max() <= 1.6 * 50.0
+    assert np.median(length.max(axis=1)) <= 1.15 * 50.0
+    assert all(check["passed"] for check in result["checks"].values())
