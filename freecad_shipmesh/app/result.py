@@ -9,6 +9,9 @@ Public API (App side, no GUI needed):
     obj = create(doc)                          # a new, empty result
     apply_run(obj, outdir, sources, options)   # fill it from a run's output folder
     mesh(obj), report(obj), classes(obj) (core.quality.ElementQuality), defects(obj)
+    fine_zones(obj) (report.json's fine_zones rows), zone_flags(obj) -> (inside, meets) of
+    zone_rule(shell, rows, centroids),
+    zone_summary(obj) -> "fine-mesh zones: N elements, M outside the rule" or ""
     find_results(doc), is_result(obj)
 The GUI (freecad_shipmesh.gui.view_provider.make_result) adds the coloured view.
 """
@@ -22,8 +25,10 @@ import numpy as np
 import FreeCAD
 
 from ..core import quality
+from ..core import zones as core_zones
 from ..core.mesh import ShellMesh
 from ..core.options import MeshOptions
+from ..core.zone_boxes import ZONE_STRETCH
 
 TYPE = "ShipMeshResult"
 INDICATORS = (
@@ -84,6 +89,9 @@ class ShipMeshResult:
              "Fingerprint of the sources when meshed")
         obj.setEditorMode("SourceSignature", 2)
         _add(obj, "App::PropertyString", "Options", "ShipMesh", "Mesh options used (JSON)")
+        _add(obj, "App::PropertyString", "FineZones", "ShipMesh",
+             "The run's fine-mesh zones: report.json's fine_zones rows (JSON); empty when it "
+             "had none")
         for name, _, tooltip in FILES:
             _add(obj, "App::PropertyFileIncluded", name, "Files", tooltip)
         for name, key, kind in INDICATORS:
@@ -100,6 +108,9 @@ class ShipMeshResult:
             self._incoming = None
         elif prop == "Report":
             for key in ("report", "defects"):
+                getattr(self, "_cache", {}).pop(key, None)
+        elif prop == "FineZones":
+            for key in ("fine_zones", "zone_flags"):
                 getattr(self, "_cache", {}).pop(key, None)
 
     def execute(self, obj):
@@ -208,6 +219,8 @@ def apply_run(obj, outdir, sources=(), options=None):
         if value is None:
             value = counted.get(key, 0.0)
         setattr(obj, name, int(value) if kind.endswith("Integer") else float(value))
+    rows = data.get("fine_zones")
+    obj.FineZones = json.dumps(rows) if isinstance(rows, list) and rows else ""
     obj.Report = paths["Report"]
     if os.path.exists(paths["ReportHtml"]):
         obj.ReportHtml = paths["ReportHtml"]
@@ -270,6 +283,76 @@ def defects(obj):
         shell = mesh(o)
         return [] if shell is None else quality.defects(shell, classes(o))
     return obj.Proxy.cached(obj, "defects", make)
+
+
+def _zone_row(row):
+    """A fine_zones row with a point, a size and a radius that can be used, else None."""
+    try:
+        at = [float(v) for v in row["at"]]
+        size, radius = float(row["size"]), float(row["radius"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    values = at + [size, radius]
+    if len(at) != 3 or not all(np.isfinite(values)) or size <= 0 or radius <= 0:
+        return None
+    return dict(row, at=at, size=size, radius=radius)
+
+
+def fine_zones(obj):
+    """The run's fine-mesh zones, report.json's fine_zones rows (at, size, radius, name...),
+    from FineZones; a result of a version before that property falls back on its report."""
+    def make(o):
+        text = getattr(o, "FineZones", "")
+        try:
+            rows = json.loads(text) if text else report(o).get("fine_zones")
+        except ValueError:
+            rows = None
+        rows = [_zone_row(r) for r in rows] if isinstance(rows, list) else []
+        return [r for r in rows if r is not None]
+    return obj.Proxy.cached(obj, "fine_zones", make)
+
+
+def zone_rule(shell, rows, centroids):
+    """(inside, meets): (E,) bools over the shell elements (quads first). ``inside``: the
+    centroid lies within a zone's radius of its point; ``meets``: inside, and the element keeps
+    the zone's rule, a quad with every angle within 60 to 120 degrees and no edge longer than
+    ZONE_STRETCH x the size (the smallest size of the zones it lies in)."""
+    n_quads = len(shell.quads)
+    limit = np.full(shell.n_shells, np.inf)
+    for row in rows:
+        near = np.linalg.norm(centroids - np.asarray(row["at"]), axis=1) <= row["radius"]
+        limit[near] = np.minimum(limit[near], ZONE_STRETCH * row["size"])
+    inside = np.isfinite(limit)
+    quads = np.flatnonzero(inside[:n_quads])
+    angle, lengths, _, _ = quality.quad_metrics(shell.nodes, shell.quads[quads])
+    eps = quality.LIMIT_EPS
+    square = np.all((angle >= core_zones.FINE_MIN_ANGLE - eps)
+                    & (angle <= core_zones.FINE_MAX_ANGLE + eps), axis=1)
+    short = lengths.max(axis=1, initial=0.0) <= limit[quads] * (1.0 + eps)
+    meets = np.zeros(shell.n_shells, dtype=bool)
+    meets[quads[square & short]] = True
+    return inside, meets
+
+
+def zone_flags(obj):
+    """zone_rule of the result's mesh and zones, or None without a mesh."""
+    def make(o):
+        shell, flags = mesh(o), classes(o)
+        if shell is None or flags is None:
+            return None
+        return zone_rule(shell, fine_zones(o), np.asarray(flags.centroid, dtype=float))
+    return obj.Proxy.cached(obj, "zone_flags", make)
+
+
+def zone_summary(obj):
+    """One line on the zones' elements for the panel and the console; "" without zones."""
+    found = zone_flags(obj) if fine_zones(obj) else None
+    if found is None:
+        return ""
+    inside, meets = found
+    count = int(np.count_nonzero(inside))
+    return "fine-mesh zones: {} elements, {} outside the rule".format(
+        count, count - int(np.count_nonzero(meets)))
 
 
 def source_objects_for_plates(obj, plate_ids):

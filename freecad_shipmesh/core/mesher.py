@@ -919,9 +919,18 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     copied = {m.face for group in groups for m in group[CONGRUENT_CANDIDATES:]}
     explore = {m.face for group in groups if len(group) >= EXPLORE_CLASS
                for m in group[:CONGRUENT_CANDIDATES]}
-    parts, shares = partition(model, mapped, seg, workers,
-                              [int(s) for s in model.surfaces if int(s) not in copied], explore)
     shown = _Shown([int(s) for s in model.surfaces])
+    grids = [int(s) for s in model.surfaces if int(s) in mapped and int(s) not in copied]
+    first, t_grids = {}, time.perf_counter()
+    if grids:  # every mapped grid in one generate(2): a call costs Gmsh's work on the whole
+        # model, whatever it meshes (130k: 0.58 s in one call against 8.0 s over 28 parts)
+        _generate_part(grids, shown, recombination, options.optimize, model)
+        first = {s: _snapshot(s) for s in grids}
+        gmsh.model.mesh.clear([(2, s) for s in grids])
+    t_grids = time.perf_counter() - t_grids
+    parts, shares = partition(model, mapped, seg, workers,
+                              [int(s) for s in model.surfaces
+                               if int(s) not in copied and int(s) not in first], explore)
     say = say or (lambda fraction, message: None)
     done = []
 
@@ -935,7 +944,7 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         lambda k: mesh_part(parts[k], model, shown, mapped, known, recombination, other,
                             options.optimize, explore), workers=workers, on_done=on_done,
         shares=shares)
-    snapshots, tried, kept = {}, 0, 0
+    snapshots, tried, kept = dict(first), 0, 0
     for k in range(len(parts)):
         snapshots.update(results[k][0])
         tried += results[k][1]
@@ -952,7 +961,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                 copies += 1
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
-    return snapshots, {"processes": workers, "parts": len(parts), "tried": tried,
+    return snapshots, {"processes": workers, "mapped_at_once": len(first),
+                       "time_mapped_at_once": t_grids, "parts": len(parts), "tried": tried,
                        "kept": kept, "failed_processes": failed, "congruent_classes": len(groups),
                        "congruent_copies": copies, "congruent_not_meshed": len(copied)}
 

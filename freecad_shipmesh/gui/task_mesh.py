@@ -507,10 +507,15 @@ class TaskMeshPanel:
                 self.form.progress.setValue(100)
                 self.form.l_stage.setText("Done in {:.1f} s".format(self.run.elapsed()))
                 r = self.result
-                self.show_message("{} elements ({} quads, {} triangles), lambda {:.1f} %, "
-                                  "{} non-conforming, {} degenerate".format(
-                                      r.Elements, r.Quads, r.Triangles, r.Lambda,
-                                      r.NonConforming, r.Degenerate))
+                text = ("{} elements ({} quads, {} triangles), lambda {:.1f} %, "
+                        "{} non-conforming, {} degenerate".format(
+                            r.Elements, r.Quads, r.Triangles, r.Lambda, r.NonConforming,
+                            r.Degenerate))
+                zones = app_result.zone_summary(r)
+                if zones:  # the Fine zones colour mode shows them
+                    self.log(zones)
+                    text += "\n" + zones[0].upper() + zones[1:]
+                self.show_message(text)
             self._cleanup()
             return
         if self.run is not None and self.run.cancelled:

@@ -19,7 +19,7 @@ from ..app import result as app_result
 from . import preferences
 from . import resources
 
-COLOR_MODES = ["Conformity", "Eta", "Plate"]
+COLOR_MODES = ["Conformity", "Eta", "Plate", "Fine zones"]  # append only: files keep the index
 FADED = (0.72, 0.73, 0.77)  # grey enough to stay visible on a white background
 EDGE_MIN_PIXELS = 50.0  # screen pixels per element (of the mesh's box) below which edges hide
 # Faces are drawn unlit (Coin lights only the diffuse colour per face, so any lighting mixes the
@@ -112,12 +112,20 @@ def plate_colors(n_plates):
     return _hsv_to_rgb(hue, np.full(n_plates, 0.42), np.full(n_plates, 0.93))
 
 
-def face_colors(shell, flags, mode, colors, highlight=False):
-    """(Q+T, 3) colour of every shell element in the given mode (quads first)."""
+def face_colors(shell, flags, mode, colors, highlight=False, zone=None):
+    """(Q+T, 3) colour of every shell element in the given mode (quads first). ``zone``: the
+    (inside, meets) of app.result.zone_rule, for "Fine zones" (None: no zone, all grey)."""
     n = shell.n_shells
     neutral = np.asarray(colors["ColorNeutral"])
     if highlight:
         out = np.tile(np.asarray(FADED), (n, 1))
+    elif mode == "Fine zones":
+        out = np.tile(np.asarray(FADED), (n, 1))
+        if zone is not None:
+            inside, meets = zone
+            out[inside] = colors["ColorNonConforming"]
+            out[meets] = colors["ColorRegular"]
+        return out  # degenerate triangles keep their outline; a face colour would hide the zone
     elif mode == "Eta":
         out = np.tile(neutral, (n, 1))
         quads = ~np.isnan(flags.eta)
@@ -149,9 +157,17 @@ class ViewProviderShipMeshResult:
 
         if add("App::PropertyEnumeration", "ColorMode",
                "Conformity: non-conforming red, regular quads green; Eta: quad quality; "
-               "Plate: one colour per plate. Degenerate triangles stand out in every mode."):
+               "Plate: one colour per plate; Fine zones: the elements in a fine-mesh zone green "
+               "where they keep its rule (quads, angles 60 to 120 degrees, edges at most 1.15 "
+               "sizes), red where not, the rest grey. Degenerate triangles stand out in every "
+               "mode."):
             vobj.ColorMode = COLOR_MODES
             vobj.ColorMode = "Conformity"
+        elif _enumeration(vobj, "ColorMode") != COLOR_MODES:
+            # a file saved before a mode was added keeps its own list of modes: extend it
+            current = str(vobj.ColorMode)
+            vobj.ColorMode = COLOR_MODES
+            vobj.ColorMode = current if current in COLOR_MODES else COLOR_MODES[0]
         if add("App::PropertyBool", "ShowElementEdges", "Draw the edges of every element"):
             vobj.ShowElementEdges = True
         if add("App::PropertyBool", "HighlightDegenerate",
@@ -276,8 +292,12 @@ class ViewProviderShipMeshResult:
         if shell is None:
             return
         flags = app_result.classes(obj)
-        self.face_rgb = face_colors(shell, flags, str(vobj.ColorMode), colors,
-                                    bool(vobj.HighlightDegenerate))
+        mode = str(vobj.ColorMode)
+        zone = None
+        if mode == "Fine zones" and app_result.fine_zones(obj):
+            zone = app_result.zone_flags(obj)
+        self.face_rgb = face_colors(shell, flags, mode, colors, bool(vobj.HighlightDegenerate),
+                                    zone)
         shaded = (self.face_rgb * self.face_shade[:, None]).astype(np.float32)
         _set(self.material.diffuseColor, shaded)
 
@@ -320,6 +340,8 @@ class ViewProviderShipMeshResult:
     def updateData(self, obj, prop):
         if prop == "Mesh" and hasattr(self, "root"):
             self.rebuild()
+        elif prop == "FineZones" and hasattr(self, "root"):
+            self.recolor()
         elif prop == "OutOfDate" and hasattr(self, "ViewObject"):
             self.ViewObject.signalChangeIcon()
 
@@ -329,6 +351,8 @@ class ViewProviderShipMeshResult:
         if prop in ("ColorMode", "HighlightDegenerate", "ShowElementEdges",
                     "DegenerateLineWidth"):
             self.recolor()
+        if prop == "ColorMode" and str(vobj.ColorMode) == "Fine zones":
+            say_zones(vobj.Object)
 
     def getIcon(self):
         obj = getattr(self, "Object", None)
@@ -375,6 +399,31 @@ class ViewProviderShipMeshResult:
 
     def __setstate__(self, state):
         return None
+
+
+def _enumeration(vobj, name):
+    """The choices of the enumeration property ``name`` (FreeCAD 0.20 and 1.x); COLOR_MODES
+    where this FreeCAD cannot say, so the property is left as it is."""
+    try:
+        return list(vobj.getEnumerationsOfProperty(name))
+    except (AttributeError, TypeError):
+        return list(COLOR_MODES)
+
+
+def say_zones(obj):
+    """Say on the console what the Fine zones mode shows: the zones' counts, or that the
+    result has no zone (every element grey). Returns the line."""
+    if app_result.mesh(obj) is None:
+        return ""
+    text = app_result.zone_summary(obj)
+    if text:
+        FreeCAD.Console.PrintMessage("ShipMesh: {}: {} (green: quads within 60 to 120 "
+                                     "degrees, edges at most 1.15 sizes; red: not)\n".format(
+                                         obj.Label, text))
+    else:
+        text = "{} has no fine-mesh zones: every element is grey".format(obj.Label)
+        FreeCAD.Console.PrintWarning("ShipMesh: {}\n".format(text))
+    return text
 
 
 def open_report(obj):

@@ -1,6 +1,11 @@
 """Fine-mesh zone objects (app.fine_zone) with real FreeCAD: saved and reopened, read into the
-dictionary's fine_zones by app.shapes.dictionary_from_document and never taken for a shape."""
+dictionary's fine_zones by app.shapes.dictionary_from_document and never taken for a shape; the
+result of a run keeps its zones (app.result.FineZones) through save and reopen."""
 
+import io
+import json
+
+import numpy as np
 import pytest
 
 from freecad_shipmesh.freecad_path import ensure_freecad
@@ -11,9 +16,12 @@ import FreeCAD  # noqa: E402
 import Part  # noqa: E402
 
 from freecad_shipmesh.app import fine_zone  # noqa: E402
+from freecad_shipmesh.app import pipeline  # noqa: E402
+from freecad_shipmesh.app import result as app_result  # noqa: E402
 from freecad_shipmesh.app import shapes  # noqa: E402
 from freecad_shipmesh.core import zones  # noqa: E402
 from freecad_shipmesh.core.dictionary import DictionaryError  # noqa: E402
+from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
 
 
 @pytest.fixture
@@ -132,3 +140,65 @@ def test_hot_spots_of_picked_shapes():
     point = fine_zone.hot_spot(holed.Faces[0])  # the centre of mass is in the hole
     assert abs((point - FreeCAD.Vector(200, 200, 0)).Length - 100.0) < 1e-6
     assert (fine_zone.hot_spot(box) - FreeCAD.Vector(50, 30, 20)).Length < 1e-9
+
+
+def _meshed_deck(doc, tmp_path):
+    """The deck with a zone in its middle, meshed headless; (result object, report.json)."""
+    _deck(doc)
+    fine_zone.make_fine_zone(doc, (1000.0, 500.0, 500.0), size=50.0, radius=250.0, name="Mid")
+    d = shapes.dictionary_from_document(doc, warnings=[])
+    out = str(tmp_path / "out")
+    pipeline.run(str(tmp_path / "input.json"), out, MeshOptions(render=False),
+                 pipeline.Progress(stream=io.StringIO()), dictionary=d)
+    obj = app_result.create(doc)
+    app_result.apply_run(obj, out)
+    with open(str(tmp_path / "out" / "report.json")) as handle:
+        return obj, json.load(handle)
+
+
+def test_the_result_keeps_its_zones_through_save_and_reopen(doc, tmp_path):
+    obj, data = _meshed_deck(doc, tmp_path)
+    (row,) = data["fine_zones"]
+    assert json.loads(obj.FineZones) == data["fine_zones"]
+    assert [r["name"] for r in app_result.fine_zones(obj)] == ["Mid"]
+    inside, meets = app_result.zone_flags(obj)
+    assert np.count_nonzero(inside) == row["elements"] > 50
+    assert np.count_nonzero(meets) == row["elements"]  # 50 mm quads, all square
+    summary = "fine-mesh zones: {} elements, 0 outside the rule".format(row["elements"])
+    assert app_result.zone_summary(obj) == summary
+    path = str(tmp_path / "result.FCStd")
+    name = obj.Name
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    reopened = FreeCAD.openDocument(path)
+    try:
+        obj = reopened.getObject(name)
+        assert json.loads(obj.FineZones) == data["fine_zones"]
+        assert app_result.fine_zones(obj)[0]["at"] == [1000.0, 500.0, 500.0]
+        assert app_result.zone_summary(obj) == summary
+    finally:
+        FreeCAD.closeDocument(reopened.Name)
+
+
+def test_a_result_without_zones_has_none_and_an_older_file_opens(doc, tmp_path):
+    obj, data = _meshed_deck(doc, tmp_path)
+    obj.removeProperty("FineZones")  # as a result saved before the property existed
+    path = str(tmp_path / "old.FCStd")
+    name = obj.Name
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    reopened = FreeCAD.openDocument(path)
+    try:
+        obj = reopened.getObject(name)
+        assert "FineZones" in obj.PropertiesList and obj.FineZones == ""
+        # its report.json has them: read from there
+        assert [r["name"] for r in app_result.fine_zones(obj)] == ["Mid"]
+        with open(str(tmp_path / "out" / "report.json"), "w") as handle:
+            json.dump(dict(data, fine_zones=None), handle)
+        app_result.apply_run(obj, str(tmp_path / "out"))
+        assert obj.FineZones == "" and app_result.fine_zones(obj) == []
+        assert app_result.zone_summary(obj) == ""
+        inside, meets = app_result.zone_flags(obj)
+        assert not inside.any() and not meets.any()
+    finally:
+        FreeCAD.closeDocument(reopened.Name)

@@ -3,12 +3,10 @@ transaction the panel commits (OK) or aborts (Cancel), drawn as a translucent sp
 double-click, saved and reopened with its view, and read into the mesher's input."""
 
 import pathlib
-import shutil
 
 import FreeCAD
 import FreeCADGui
 
-from conftest import ROOT
 from conftest import assert_not_blank
 from conftest import process_events
 from conftest import screenshot
@@ -19,8 +17,6 @@ from freecad_shipmesh.gui import commands
 from freecad_shipmesh.gui import task_fine_zone
 from freecad_shipmesh.gui import task_mesh
 from freecad_shipmesh.gui.view_fine_zone import ViewProviderFineZone
-
-DOCS_IMAGE = ROOT / "docs" / "images" / "fine_zone.png"
 
 
 def _deck(doc):
@@ -222,5 +218,3 @@ def test_screenshot_shows_translucent_spheres_over_the_plates(new_doc):
     assert in_zone[0] > in_zone[2] + 30, "no yellow sphere over the deck: {}".format(in_zone)
     assert away[2] > away[0], "the deck is not in its own colour away from the zones"
     assert sum(edge) < sum(in_zone), "the deck's edge does not show through the sphere"
-    DOCS_IMAGE.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(str(path), str(DOCS_IMAGE))
