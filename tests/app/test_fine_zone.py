@@ -85,6 +85,20 @@ def test_the_reader_puts_the_zone_in_fine_zones_and_meshes_the_face(doc):
     assert shapes.dictionary_from_document([deck], warnings=[]).fine_zones == d.fine_zones
 
 
+def test_a_zone_beside_plates_not_selected_is_left_out_with_a_warning(doc):
+    """Zones of the document apply whether selected or not, but one reaching none of the
+    plates read (here 600 mm off the deck with a 300 mm radius) is left out, and said."""
+    deck = _deck(doc)
+    fine_zone.make_fine_zone(doc, (2000.0, 1000.0, 1100.0), size=30.0, radius=300.0,
+                             name="Far")
+    fine_zone.make_fine_zone(doc, (1000.0, 500.0, 700.0), size=30.0, radius=300.0,
+                             name="Near")  # 200 mm above the deck: reaches it
+    warnings = []
+    d = shapes.dictionary_from_document([deck], warnings=warnings)
+    assert [z.name for z in d.fine_zones] == ["Near"]
+    assert any("Far" in w and "reaches no plate" in w for w in warnings)
+
+
 def test_use_thickness_gives_size_none(doc):
     _deck(doc)
     fine_zone.make_fine_zone(doc, (0.0, 0.0, 500.0), use_thickness=True)
