@@ -46,8 +46,12 @@ FORKED_FACE_SHARE = 0.75  # of the plate faces' cost (1 + 2 per opening) the cop
 # process splits the webs meanwhile (130k sample, 3 runs each: the copy building all faces
 # 3.9-4.0 s, three quarters 3.0-3.2 s, 0.7 of them 2.9-3.2 s)
 MEASURES_APART_FROM = 2000  # result faces: from this many a forked copy measures them
+MEASURE_COSTS = (2.9e-4, 8.5e-6, 2.5e-5)  # s: a face's area and centroid, an edge's centroid
+# and length, an edge's share of the BREP export (130k sample: 6,838 faces 2.0 s, 37,598 edges
+# 0.32 s, the export 0.94 s); they share the faces' measures out between the two processes
 JOIN_TOLERANCE_FLOOR = 1e-5  # mm: a fused vertex with a larger tolerance bridged a gap
 SURE_INSIDE = 1.0 - 1e-9  # of the tolerance: a distance this far inside it is no rounding
+OUTLINE_SAMPLES = 32  # points per segment of a web opening's outline (its box, its ring fit)
 
 
 def _vec(p):
@@ -62,25 +66,30 @@ class WebSplit:
     """The lines that split one web: strip lines along its length and virtual stiffeners across
     it beside each opening. Built in the web's own frame (u along its length, v across)."""
 
-    def __init__(self, dictionary, plate, strips, covered_by=(), points=None, rings=False):
+    def __init__(self, dictionary, plate, strips, covered_by=(), points=None, rings=False,
+                 outlines=None):
         """`points`: the dictionary's points as one (N, 3) array, when the caller has it (one
         array for every web, not one a web). `rings`: lay structured rings round its
-        openings where they fit (MeshOptions.opening_rings)."""
+        openings where they fit (MeshOptions.opening_rings). `outlines`: the openings' points
+        (opening_points), when the caller sampled every web's at once."""
         corners = dictionary.corner_array(plate)
-        origin, ex, ey = frame_of(corners)
+        frame = frame_of(corners)  # dictionary.plate_frame: the openings' frame
+        origin, ex, ey = frame
         uv = np.column_stack(((corners - origin) @ ex, (corners - origin) @ ey))
         if np.ptp(uv[:, 1]) > np.ptp(uv[:, 0]):
             ex, ey = ey, ex
             uv = uv[:, ::-1]
         self.origin, self.ex, self.ey = origin, ex, ey
+        self.normal = np.cross(ex, ey)
         self.u0, self.v0 = uv.min(axis=0)
         self.u1, self.v1 = uv.max(axis=0)
         self.height = self.v1 - self.v0
         self.strip_width = self.height / strips
         self.rectangular = self._is_box(uv)
         self.corner_uv = uv
-        frame = dictionary.plate_frame(plate)
-        outlines = [self._outline_uv(o, frame) for o in plate.openings]
+        if outlines is None:
+            outlines = opening_points([(o, frame) for o in plate.openings])
+        outlines = [self._outline_uv(p) for p in outlines]
         self.opening_boxes = [(p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max())
                               for p in outlines]
         self.tolerance = max(dictionary.tolerance, 1e-6 * (self.u1 - self.u0))
@@ -100,11 +109,11 @@ class WebSplit:
         (u, v) (a ring's box must not hold one: core.rings.layout)."""
         xyz = points if points is not None else np.array(
             list(dictionary.points.values()), dtype=float).reshape(-1, 3)
-        normal = np.cross(self.ex, self.ey)
         tol = self.tolerance
-        off = np.abs((xyz - self.origin) @ normal) <= tol
-        u = (xyz - self.origin) @ self.ex
-        v = (xyz - self.origin) @ self.ey
+        rel = xyz - self.origin
+        off = np.abs(rel @ self.normal) <= tol
+        u = rel @ self.ex
+        v = rel @ self.ey
         inside = off & (u > self.u0 + tol) & (u < self.u1 - tol) & (v >= self.v0 - tol) & (
             v <= self.v1 + tol)
         return sorted(set(np.round(u[inside], 6))), np.column_stack((u[inside], v[inside]))
@@ -113,9 +122,8 @@ class WebSplit:
         """For plates of equal corner counts, their corners as one (P, K, 3) array: which lie
         in this web's plane and inside its outline box (every strip tested at once)."""
         rel = corners - self.origin
-        normal = np.cross(self.ex, self.ey)
         u, v = rel @ self.ex, rel @ self.ey
-        inside = (np.abs(rel @ normal) <= tol) & (u > self.u0 - tol) & (u < self.u1 + tol) & (
+        inside = (np.abs(rel @ self.normal) <= tol) & (u > self.u0 - tol) & (u < self.u1 + tol) & (
             v > self.v0 - tol) & (v < self.v1 + tol)
         return np.all(inside, axis=1)
 
@@ -166,15 +174,13 @@ class WebSplit:
 
     def _is_box(self, uv):
         tol = 1e-6 * max(self.u1 - self.u0, self.v1 - self.v0)
-        on_u = np.isclose(uv[:, 0], self.u0, atol=tol) | np.isclose(uv[:, 0], self.u1, atol=tol)
-        on_v = np.isclose(uv[:, 1], self.v0, atol=tol) | np.isclose(uv[:, 1], self.v1, atol=tol)
+        on_u = np.isclose(uv[:, :1], (self.u0, self.u1), atol=tol).any(axis=1)
+        on_v = np.isclose(uv[:, 1:], (self.v0, self.v1), atol=tol).any(axis=1)
         return len(uv) == 4 and bool(np.all(on_u & on_v))
 
-    def _outline_uv(self, opening, frame):
-        """(N, 2) points along an opening's outline in this web's frame."""
-        from ..core.validation import _sample
-
-        pts = np.vstack([_sample(s, 32) for s in opening.segments(frame)]) - self.origin
+    def _outline_uv(self, points):
+        """(N, 2): an opening's points (opening_points) in this web's frame."""
+        pts = points - self.origin
         return np.column_stack((pts @ self.ex, pts @ self.ey))
 
     def _ring_opening(self, frame, opening, outline):
@@ -231,7 +237,14 @@ class WebSplit:
                                self.tolerance)
 
     def _band_edges(self):
-        """(u, exists already) of every line across the web that bounds an opening's band."""
+        """(u, exists already) of every line across the web that bounds an opening's band
+        (worked out once: every strip line's intervals ask, and moved strip lines leave them
+        as they are)."""
+        if "_band" not in self.__dict__:
+            self._band = self._find_band_edges()
+        return self._band
+
+    def _find_band_edges(self):
         margin = self.strip_width
         raw = []
         for umin, umax, _, _ in self.opening_boxes:
@@ -318,6 +331,20 @@ class WebSplit:
         return clipped
 
 
+def opening_points(openings):
+    """[(N, 3) array] per (opening, its plate's frame): 32 points along each segment of its
+    outline (a web's opening boxes and ring fits come from them). All sampled at once: a
+    call per segment cost the 130k sample's 2,808 openings 0.75 s."""
+    from ..core.validation import _sample_outline
+
+    segments = [o.segments(frame) for o, frame in openings]
+    if not segments:
+        return []
+    points = _sample_outline([s for group in segments for s in group], OUTLINE_SAMPLES)
+    ends = np.cumsum([OUTLINE_SAMPLES * len(group) for group in segments])
+    return np.split(points, ends[:-1])
+
+
 def snap_strip_ends(splits, fraction, tol, given=None):
     """Where a web ends on another web (a corner, or a T on its face) whose strip lines meet
     that end within `fraction` of a strip width of its own strip line, its line ends there
@@ -336,7 +363,7 @@ def snap_strip_ends(splits, fraction, tol, given=None):
     for i, web in enumerate(splits):
         if not web.rectangular:
             continue
-        own = np.cross(web.ex, web.ey)
+        own = web.normal
         wants = ({}, {})  # end -> {level: v it would end at}
         for end, u in enumerate((web.u0, web.u1)):
             p0 = web.origin + u * web.ex + web.v0 * web.ey
@@ -399,7 +426,7 @@ def _strip_segments(web):
         uv = np.array(uv, dtype=float).reshape(-1, 4)
         a = web.origin + uv[:, :1] * web.ex + uv[:, 1:2] * web.ey
         b = web.origin + uv[:, 2:3] * web.ex + uv[:, 3:] * web.ey
-        normal = np.tile(np.cross(web.ex, web.ey), (len(uv), 1))
+        normal = np.tile(web.normal, (len(uv), 1))
         cached = web._segments = (a, b, normal)
     return cached
 
@@ -556,12 +583,14 @@ def dangling_junctions(dictionary, webs, tol, reach):
     ends, dirs = ends[keep], dirs[keep] / length[keep, None]
     lines, seen = [], set()
     for web in webs.values():
-        normal = np.cross(web.ex, web.ey)
+        normal = web.normal
         rel = ends - web.origin
         u, v = rel @ web.ex, rel @ web.ey
         outline = web.corner_uv
-        on = (np.abs(rel @ normal) <= tol) & (np.abs(dirs @ normal) <= 1e-6) & _inside(
-            outline, u, v, tol)
+        on = (np.abs(rel @ normal) <= tol) & (np.abs(dirs @ normal) <= 1e-6)
+        # The outline test for the ends in the web's plane only (for all: 5.4 s at 130k).
+        near = np.flatnonzero(on)
+        on[near] = _inside(outline, u[near], v[near], tol)
         for i in np.flatnonzero(on):
             du, dv = float(dirs[i] @ web.ex), float(dirs[i] @ web.ey)
             hits = _ray_hits(outline, u[i], v[i], du, dv)
@@ -624,19 +653,21 @@ def _split_webs(dictionary, options, out):
     by_count = {n: (group, np.array([dictionary.corner_array(p) for p in group]))
                 for n, group in by_count.items()}
     points = np.array(list(dictionary.points.values()), dtype=float).reshape(-1, 3)
-    for pid in out.plate_ids:
-        plate = dictionary.plates[pid]
-        if plate.kind != "web" or _is_strip(plate) or dictionary.is_warped(plate):
-            continue
+    webs = [(pid, dictionary.plates[pid]) for pid in out.plate_ids]
+    webs = [(pid, p) for pid, p in webs
+            if p.kind == "web" and not _is_strip(p) and not dictionary.is_warped(p)]
+    outlines = iter(opening_points([(o, dictionary.plate_frame(p)) for _, p in webs
+                                    for o in p.openings]))
+    for pid, plate in webs:
+        own = [next(outlines) for _ in plate.openings]
         split = WebSplit(dictionary, plate, options.web_strips, points=points,
-                         rings=options.opening_rings)
+                         rings=options.opening_rings, outlines=own)
         found = {p.id for group, corners in by_count.values()
                  for p, inside in zip(group, split.covering(corners, out.tolerance)) if inside}
         covered = [p for p in strips if p.id in found and p.id not in out.replaced]
         if covered:
             split = WebSplit(dictionary, plate, options.web_strips, covered_by=covered,
-                             rings=options.opening_rings,
-                             points=points)
+                             rings=options.opening_rings, points=points, outlines=own)
             out.replaced.update(split.replaced)
         out.webs[pid] = split
     out.snapped_ends = snap_strip_ends(list(out.webs.values()), options.snap_strip_corners,
@@ -733,36 +764,71 @@ def _opening_faces(dictionary, out):
     own plate comes near; out.holes_alone: how many openings needed none. The plate face has
     the opening cut already: an opening face is there to split whatever else crosses the
     opening (then dropped with it). On the sample at 130k elements no opening needs one:
-    1,596 faces (1-1.7 s) not built, a quarter of the fuse's inputs (fuse 9 -> 5 s) saved."""
-    from ..core.validation import _sample
-
-    openings = []
-    for k, pid in enumerate(out.plate_ids):
-        plate = dictionary.plates[pid]
-        frame = dictionary.plate_frame(plate)
-        for j, opening in enumerate(plate.openings):
-            segments = opening.segments(frame)
-            pts = np.vstack([np.asarray(s.points, dtype=float) if s.kind == "line"
-                             else _sample(s, 8) for s in segments])
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            if any(s.kind != "line" for s in segments):  # 8 points an arc (at most a full
-                bulge = 0.08 * 0.5 * np.linalg.norm(hi - lo)  # circle): r (1 - cos(pi / 8))
-                lo, hi = lo - bulge, hi + bulge  # at most between two of them
-            openings.append((k, pid, j, segments, frame, lo, hi))
+    1,596 faces (1-1.7 s) not built, a quarter of the fuse's inputs (fuse 9 -> 5 s) saved.
+    An opening is first tested by a box sure to hold its outline's (_opening_reach), and its
+    outline is sampled only where that box touches something (at 130k: none of 2,808)."""
+    openings = [(k, pid, j, opening, frame) for k, pid in enumerate(out.plate_ids)
+                for plate in (dictionary.plates[pid],) if plate.openings
+                for frame in (dictionary.plate_frame(plate),)
+                for j, opening in enumerate(plate.openings)]
     if not openings:
         return
     margin = 2.0 * out.tolerance
     others = out.faces + [e for _, _, e in out.lines] + out.rods + out.vertices
     lo, hi = fuse.boxes(others, margin)
-    keep = fuse.touching_boxes(np.array([o[5] for o in openings]) - margin,
-                               np.array([o[6] for o in openings]) + margin, lo, hi,
-                               skip=np.array([o[0] for o in openings]))
+    skip = np.array([o[0] for o in openings])
+    reach_lo, reach_hi = _opening_reach([o[3] for o in openings], [o[4] for o in openings])
+    keep = fuse.touching_boxes(reach_lo - margin, reach_hi + margin, lo, hi, skip=skip)
+    near = np.flatnonzero(keep)
+    segments = {i: openings[i][3].segments(openings[i][4]) for i in near}
+    boxes = np.array([_outline_box(segments[i]) for i in near]).reshape(-1, 2, 3)
+    keep[near] = fuse.touching_boxes(boxes[:, 0] - margin, boxes[:, 1] + margin, lo, hi,
+                                     skip=skip[near])
     out.holes_alone = int(np.count_nonzero(~keep))
-    for (_, pid, j, segments, frame, _, _), needed in zip(openings, keep):
-        if needed:
-            wire = Part.Wire([shapes._segment_edge(seg) for seg in segments])
-            out.holes.append(("{} opening {}".format(pid, j + 1),
-                              shapes.opening_face(wire, segments, frame)))
+    for i in np.flatnonzero(keep):
+        _, pid, j, _, frame = openings[i]
+        wire = Part.Wire([shapes._segment_edge(seg) for seg in segments[i]])
+        out.holes.append(("{} opening {}".format(pid, j + 1),
+                          shapes.opening_face(wire, segments[i], frame)))
+
+
+def _outline_box(segments):
+    """(lo, hi) of an opening's outline: its lines' ends and 8 points an arc, the box then
+    enlarged by what an arc may bulge between them."""
+    from ..core.validation import _sample
+
+    pts = np.vstack([np.asarray(s.points, dtype=float) if s.kind == "line"
+                     else _sample(s, 8) for s in segments])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if any(s.kind != "line" for s in segments):  # 8 points an arc (at most a full
+        bulge = 0.08 * 0.5 * np.linalg.norm(hi - lo)  # circle): r (1 - cos(pi / 8))
+        lo, hi = lo - bulge, hi + bulge  # at most between two of them
+    return lo, hi
+
+
+def _opening_reach(openings, frames):
+    """(lo, hi) arrays of boxes that hold each opening's _outline_box for sure: a parametric
+    opening's from its parameters, all at once (the rotated rectangle round its outline, its
+    arcs' bulge allowance, which is at most 0.08 of that rectangle's half diagonal, and a
+    margin far above round-off); any other opening's is its _outline_box."""
+    lo, hi = np.empty((len(openings), 3)), np.empty((len(openings), 3))
+    given = [i for i, o in enumerate(openings) if isinstance(o, ParametricOpening)]
+    for i in sorted(set(range(len(openings))) - set(given)):
+        lo[i], hi[i] = _outline_box(openings[i].segments(frames[i]))
+    if given:
+        a, b, r = np.array([openings[i].sides() for i in given]).T
+        x, y, phi = np.array([(openings[i].x, openings[i].y, openings[i].phi)
+                              for i in given]).T
+        origin, ex, ey = (np.array([frames[i][k] for i in given]) for k in range(3))
+        cos, sin = np.cos(np.radians(phi))[:, None], np.sin(np.radians(phi))[:, None]
+        centre = origin + x[:, None] * ex + y[:, None] * ey
+        half = ((0.5 * a + r)[:, None] * np.abs(cos * ex + sin * ey)
+                + (0.5 * b + r)[:, None] * np.abs(cos * ey - sin * ex))
+        diagonal = np.linalg.norm(half, axis=1)
+        slack = 0.1 * diagonal + 1e-6 * (np.abs(centre).max(axis=1) + diagonal + 1.0)
+        lo[given] = centre - half - slack[:, None]
+        hi[given] = centre + half + slack[:, None]
+    return lo, hi
 
 
 def _faces_as_brep(dictionary, plate_ids):
@@ -892,20 +958,30 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         moved = piece_vertices[0].Point.distanceToPoint(_vec(dictionary.response_points[pid]))
         imprinted.append({"point": pid, "moved": round(moved, 6)})
 
+    apart = len(result_faces) >= MEASURES_APART_FROM
+    face_cost, edge_cost, export_cost = MEASURE_COSTS
+    here = len(result_edges) * (edge_cost + (export_cost if brep is None else 0.0))
+    cut = (min(len(result_faces), int(0.5 * (len(result_faces) + here / face_cost)))
+           if apart else len(result_faces))
+
+    def measures(faces):
+        return [f.Area for f in faces], [tuple(f.CenterOfMass) for f in faces]
+
     def finish(task):
-        """Task 1: the faces' areas and centroids (OCC integrates each face, ~0.2 ms); task 0:
-        the rest. From MEASURES_APART_FROM faces on a forked copy does task 1 meanwhile."""
+        """Task 1: the first `cut` faces' areas and centroids (OCC integrates each face); task
+        0: the other faces' and the rest. From MEASURES_APART_FROM faces on a forked copy does
+        task 1 meanwhile, its share of the faces making the two take about as long."""
         if task == 1:
-            return [f.Area for f in result_faces], [tuple(f.CenterOfMass) for f in result_faces]
+            return measures(result_faces[:cut])
         return (repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes),
                 brep if brep is not None else result.exportBrepToString(),
-                [tuple(e.CenterOfMass) for e in result_edges], [e.Length for e in result_edges])
+                [tuple(e.CenterOfMass) for e in result_edges], [e.Length for e in result_edges],
+                measures(result_faces[cut:]))
 
-    apart = len(result_faces) >= MEASURES_APART_FROM
     done, _ = forked.run_tasks(finish, workers=fuse.default_workers() if apart else 1,
                                shares=[[0], [1]])
-    found, brep, edge_centroids, edge_lengths = done[0]
-    face_areas, face_centroids = done[1]
+    found, brep, edge_centroids, edge_lengths, rest = done[0]
+    face_areas, face_centroids = (first + last for first, last in zip(done[1], rest))
     report = {
         "tolerance": tol,
         "plates": len(faces),
@@ -1061,38 +1137,75 @@ def repairs(dictionary, rod_ids, result, result_faces, tol, face_boxes=None):
     vertices = result.Vertexes
     if not vertices:
         return repairs
-    coords = np.array([tuple(v.Point) for v in vertices])
     reach = 10.0 * max(tol, 1e-3)
     boxes = _boxes(result_faces) if face_boxes is None else face_boxes
     ids = list(dictionary.points)
     xyz_all = np.array([dictionary.points[p] for p in ids]).reshape(-1, 3)
-    for vertex, xyz in zip(vertices, coords):
-        if vertex.Tolerance <= JOIN_TOLERANCE_FLOOR:
-            continue
-        near = np.flatnonzero(np.linalg.norm(xyz_all - xyz, axis=1) <= vertex.Tolerance * 1.01)
+    gaps = np.array([v.Tolerance for v in vertices])
+    for i in np.flatnonzero(gaps > JOIN_TOLERANCE_FLOOR):
+        xyz = np.array(tuple(vertices[i].Point))
+        near = np.flatnonzero(np.linalg.norm(xyz_all - xyz, axis=1) <= gaps[i] * 1.01)
         repairs.append({"kind": "joined", "points": [ids[k] for k in near],
-                        "gap": round(float(vertex.Tolerance), 6),
+                        "gap": round(float(gaps[i]), 6),
                         "at": [round(float(c), 3) for c in xyz]})
-    corners = {}  # face index -> its vertex coordinates, read when first needed
-    for rid in rod_ids:
-        for end in dictionary.rods[rid].ends:
-            xyz = dictionary.points[end]
-            probe = Part.Vertex(_vec(xyz))
-            near = np.flatnonzero(np.all((boxes[:, :3] - reach <= xyz)
-                                         & (xyz <= boxes[:, 3:] + reach), axis=1))
-            gaps = [result_faces[k].distToShape(probe)[0] for k in near
-                    if not _has_vertex_within(corners, result_faces, k, xyz, tol)]
-            gaps = [g for g in gaps if tol < g <= reach]
-            if gaps:
-                repairs.append({"kind": "not joined", "rod": rid, "point": end,
-                                "gap": round(min(gaps), 6), "tolerance": tol,
-                                "at": [round(float(c), 3) for c in xyz]})
-    return repairs
+    ends = [(rid, end) for rid in rod_ids for end in dictionary.rods[rid].ends]
+    return repairs + _short_ends(dictionary, ends, result_faces, boxes, tol, reach)
 
 
-def _has_vertex_within(corners, faces, k, xyz, tol):
-    """True when a vertex of faces[k] lies within the tolerance of xyz (safely inside it): the
-    face is then no farther than that, so it is no gap and needs no distToShape."""
-    if k not in corners:
-        corners[k] = np.array([tuple(v.Point) for v in faces[k].Vertexes]).reshape(-1, 3)
-    return bool(np.any(np.sum((corners[k] - xyz) ** 2, axis=1) <= (tol * SURE_INSIDE) ** 2))
+def _short_ends(dictionary, ends, faces, boxes, tol, reach):
+    """The "not joined" repairs of the rod ends (rod id, point id): each end's gap to the
+    faces whose box (enlarged by reach) holds it, where no vertex of the face is within the
+    tolerance of it (the face is then no farther: no gap, no distToShape). All ends' boxes
+    and vertices tested at once."""
+    if not ends:
+        return []
+    xyz = np.array([dictionary.points[end] for _, end in ends], dtype=float).reshape(-1, 3)
+    end_of, face_of = _points_in_boxes(xyz, boxes[:, :3] - reach, boxes[:, 3:] + reach)
+    if not len(face_of):
+        return []
+    corners = {k: np.array([tuple(v.Point) for v in faces[k].Vertexes]).reshape(-1, 3)
+               for k in np.unique(face_of).tolist()}
+    counts = np.array([len(corners[k]) for k in face_of.tolist()])
+    owner = np.repeat(np.arange(len(face_of)), counts)
+    flat = np.concatenate([corners[k] for k in face_of.tolist()])
+    close = np.sum((flat - xyz[end_of[owner]]) ** 2, axis=1) <= (tol * SURE_INSIDE) ** 2
+    measured = np.bincount(owner[close], minlength=len(face_of)) == 0
+    gaps = {}  # end -> its gaps, faces in order
+    for e, k in zip(end_of[measured].tolist(), face_of[measured].tolist()):
+        gaps.setdefault(e, []).append(faces[k].distToShape(Part.Vertex(_vec(xyz[e])))[0])
+    out = []
+    for e in sorted(gaps):
+        found = [g for g in gaps[e] if tol < g <= reach]
+        if found:
+            rid, end = ends[e]
+            out.append({"kind": "not joined", "rod": rid, "point": end,
+                        "gap": round(min(found), 6), "tolerance": tol,
+                        "at": [round(float(c), 3) for c in xyz[e]]})
+    return out
+
+
+def _points_in_boxes(points, lo, hi):
+    """(point index, box index) arrays of every point inside a box (bounds included), by point
+    then box. Each box is matched against the points in its slab along the axis where that
+    slab holds fewest of them (the points sorted along each axis once), then tested on all
+    three: no points x boxes test (at 130k, 2,184 rod ends x 6,838 faces: 0.9 s)."""
+    if not len(points) or not len(lo):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    orders = [np.argsort(points[:, axis], kind="stable") for axis in range(3)]
+    first = np.empty((len(lo), 3), dtype=np.int64)
+    last = np.empty((len(lo), 3), dtype=np.int64)
+    for axis, order in enumerate(orders):
+        along = points[order, axis]
+        first[:, axis] = np.searchsorted(along, lo[:, axis], side="left")
+        last[:, axis] = np.searchsorted(along, hi[:, axis], side="right")
+    counts = np.maximum(last - first, 0)
+    axis = np.argmin(counts, axis=1)
+    rows = np.arange(len(lo))
+    count = counts[rows, axis]
+    box = np.repeat(rows, count)
+    offset = np.arange(len(box)) - np.repeat(np.cumsum(count) - count, count)
+    point = np.stack(orders)[axis[box], first[box, axis[box]] + offset]
+    inside = np.all((lo[box] <= points[point]) & (points[point] <= hi[box]), axis=1)
+    point, box = point[inside], box[inside]
+    order = np.lexsort((box, point))
+    return point[order], box[order]

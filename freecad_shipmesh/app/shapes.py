@@ -40,6 +40,9 @@ LABEL_PREFIX = {"plate": "Plate", "web": "Web", "flange": "Flange", "stiffener":
 POINT_TOLERANCE = 1e-3  # mm: vertices closer than this are one point
 DISCRETISE_DEFLECTION = 0.5  # mm: chord error allowed where a curve has no exact segment
 AREA_TOLERANCE = 1e-7  # relative: a built face whose area is off by more is rejected
+SURE_CLEARANCE = 1e-3  # mm: sides, opening sizes and clearances at least this long, and
+SURE_OFF_PLANE = 1e-9  # mm: corners at most this far off their plane (OCC's edges: 1e-7),
+# make a convex plate's face valid for sure (_surely_valid: OCC's check is then left out)
 # What FreeCAD raises when OCC gives up: OCCError (a RuntimeError), and for face makers the
 # TypeError/ValueError its C++ exceptions are mapped to.
 OCC_FAILURES = (Part.OCCError, RuntimeError, TypeError, ValueError)
@@ -119,9 +122,11 @@ def _as_face(shape):
     return faces[0]
 
 
-def _checked(face, expected_area):
+def _checked(face, expected_area, sure=False):
+    """The face if it has the expected area and OCC finds it valid (not asked where it is
+    valid for sure: _surely_valid), else None."""
     face = _as_face(face)
-    if not face.isValid():
+    if not sure and not face.isValid():
         return None
     scale = max(abs(expected_area), 1e-300)
     if abs(face.Area - expected_area) > AREA_TOLERANCE * scale + 1e-9:
@@ -155,13 +160,14 @@ def opening_face(wire, segments, frame):
     return Part.Face(wire)
 
 
-def _planar_face(corners, frame, inner_wires, expected_area, outer_sense=0.0):
+def _planar_face(corners, frame, inner_wires, expected_area, outer_sense=0.0, sure=False):
+    """`sure`: the face on the frame's plane is valid for sure (_surely_valid)."""
     outer = _polygon_wire(corners)
     wires = [outer] + inner_wires
     face = None
     if outer_sense:
         try:
-            face = _checked(_on_plane(frame, outer_sense > 0, wires), expected_area)
+            face = _checked(_on_plane(frame, outer_sense > 0, wires), expected_area, sure)
         except OCC_FAILURES:
             face = None
     if face is None:
@@ -189,6 +195,64 @@ def _planar_face(corners, frame, inner_wires, expected_area, outer_sense=0.0):
         except OCC_FAILURES:
             face = None
     return face
+
+
+def _surely_valid(corners, frame, outer_sense, openings):
+    """True where the face of a planar plate on its frame's plane is valid for sure, so OCC's
+    check (isValid: 2-3 ms for a web with 4 openings, half of the plate faces' time at 130k)
+    can be left out: its corners and openings within SURE_OFF_PLANE of OCC's plane (the one
+    through origin, origin + ex and origin + ey as _on_plane hands them over: far from the
+    model's origin their round-off tilts it), its outline convex (straight corners allowed,
+    no spike) and turning once, no side shorter than SURE_CLEARANCE, and only parametric
+    openings, each with its sides 0 or that long and its outline's rotated box inside the
+    outline and clear of the other openings' boxes by that much. Anything else is left to
+    isValid, which names a plate whose face it refuses."""
+    if outer_sense == 0 or not all(isinstance(o, core.ParametricOpening) for o in openings):
+        return False
+    origin, ex, ey = frame
+    p, q = (origin + ex) - origin, (origin + ey) - origin
+    normal = np.array((p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2],
+                       p[0] * q[1] - p[1] * q[0]))  # np.cross: 20 us a call
+    normal /= math.sqrt(normal @ normal)
+    rel = corners - origin
+    if np.abs(rel @ normal).max() > SURE_OFF_PLANE:
+        return False
+    uv = rel @ np.array((ex, ey)).T
+    if outer_sense < 0:
+        uv = uv[::-1]  # counter-clockwise
+    side = np.concatenate((uv[1:], uv[:1])) - uv
+    length = np.sqrt((side * side).sum(axis=1))
+    if length.min() < SURE_CLEARANCE:
+        return False
+    unit = side / length[:, None]
+    turn = np.concatenate((unit[1:], unit[:1]))
+    angle = np.arctan2(unit[:, 0] * turn[:, 1] - unit[:, 1] * turn[:, 0],
+                       (unit * turn).sum(axis=1))  # the turn at each corner
+    if angle.min() < -1e-12 or angle.max() > math.pi - 1e-6:
+        return False  # a reflex corner or a spike
+    if abs(angle.sum() - 2.0 * math.pi) > 1e-6:
+        return False  # turns more than once
+    if not openings:
+        return True
+    x, y, phi, a, b, r = np.array([(o.x, o.y, o.phi) + o.sides() for o in openings]).T
+    sizes = np.array((a, b, r))
+    if ((sizes > 0.0) & (sizes < SURE_CLEARANCE)).any():
+        return False
+    du = np.array([-1.0, 1.0, 1.0, -1.0]) * (0.5 * a + r)[:, None]  # the box's corners,
+    dv = np.array([-1.0, -1.0, 1.0, 1.0]) * (0.5 * b + r)[:, None]  # (openings, 4)
+    cos, sin = np.cos(np.radians(phi))[:, None], np.sin(np.radians(phi))[:, None]
+    box_u, box_v = x[:, None] + cos * du - sin * dv, y[:, None] + sin * du + cos * dv
+    inward = (unit[:, 0] * (box_v.reshape(-1, 1) - uv[:, 1])
+              - unit[:, 1] * (box_u.reshape(-1, 1) - uv[:, 0]))
+    if inward.min() < SURE_CLEARANCE:
+        return False
+    if np.abs(box_u * (ex @ normal) + box_v * (ey @ normal)).max() > SURE_OFF_PLANE:
+        return False  # the outline's offset from the plane is largest at a box corner
+    lo = np.stack((box_u.min(axis=1), box_v.min(axis=1)), axis=1)
+    hi = np.stack((box_u.max(axis=1), box_v.max(axis=1)), axis=1)
+    gap = np.maximum(lo[None] - hi[:, None], lo[:, None] - hi[None]).max(axis=2)
+    gap[np.diag_indices(len(gap))] = np.inf
+    return bool(gap.min() >= SURE_CLEARANCE)
 
 
 def curved_face(plate, name, corners, tolerance):
@@ -248,11 +312,16 @@ def plate_face(dictionary, plate):
             wire = Part.Wire([_segment_edge(s) for s in segments])
             if not wire.isClosed():
                 raise DictionaryError("{} opening {}: outline is not closed".format(name, k + 1))
-            if _signed_outline_area(segments, frame) * outer_sense > 0:
+            # A parametric opening's outline turns counter-clockwise in its plate's frame
+            # (ParametricOpening.local_outline), this frame.
+            sense = (1.0 if isinstance(opening, core.ParametricOpening)
+                     else _signed_outline_area(segments, frame))
+            if sense * outer_sense > 0:
                 wire.reverse()
             inner_wires.append(wire)
         area = abs(outer_sense) - sum(core.opening_area(o, frame) for o in plate.openings)
-        face = _planar_face(corners, frame, inner_wires, area, outer_sense)
+        face = _planar_face(corners, frame, inner_wires, area, outer_sense,
+                            _surely_valid(corners, frame, outer_sense, plate.openings))
     except (Part.OCCError, RuntimeError, ValueError, ZeroDivisionError) as exc:
         if isinstance(exc, DictionaryError):
             raise

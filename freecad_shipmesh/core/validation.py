@@ -314,6 +314,39 @@ def _sample(segment, count, geometry=None):
     return centre + radius * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * w)
 
 
+def _sample_outline(segments, count):
+    """(len(segments) * count, 3): np.vstack of _sample(s, count) over the segments, all lines
+    at once and all arcs at once. The arithmetic is _sample's, element by element (each arc's
+    normal length too: one dot product per arc, batched), so the points are the same floats:
+    the refinement's split lines are laid out from them."""
+    t = _fractions(count)
+    out = np.empty((len(segments), count, 3))
+    line = np.array([s.kind == "line" for s in segments], dtype=bool)
+    if line.any():
+        p = np.array([s.points for s, is_line in zip(segments, line) if is_line], dtype=float)
+        out[line] = p[:, None, 0] + t[None, :, None] * (p[:, None, 1] - p[:, None, 0])
+    if not line.all():
+        p = np.array([s.points for s, is_line in zip(segments, line) if not is_line],
+                     dtype=float)
+        geometry = [arc_geometry(*q) for q in p]
+        centre = np.array([g[0] for g in geometry])
+        radius = np.array([g[1] for g in geometry])
+        sweep = np.array([g[2] for g in geometry])
+        u = (p[:, 0] - centre) / radius[:, None]
+        e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 1]
+        normal = np.column_stack((e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1],
+                                  e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2],
+                                  e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]))
+        normal /= np.sqrt(np.matmul(normal[:, None, :], normal[:, :, None]))[:, 0]
+        w = np.column_stack((normal[:, 1] * u[:, 2] - normal[:, 2] * u[:, 1],
+                             normal[:, 2] * u[:, 0] - normal[:, 0] * u[:, 2],
+                             normal[:, 0] * u[:, 1] - normal[:, 1] * u[:, 0]))
+        ang = t[None, :] * sweep[:, None]
+        out[~line] = centre[:, None] + radius[:, None, None] * (
+            np.cos(ang)[:, :, None] * u[:, None] + np.sin(ang)[:, :, None] * w[:, None])
+    return out.reshape(-1, 3)
+
+
 def _samples(segment, sagitta):
     """Samples of a segment dense enough that no part of an arc is farther than about
     `sagitta` from the chords between them; returns (points, the sagitta reached)."""
