@@ -17,9 +17,9 @@ from freecad_shipmesh.core import dictionary as core  # noqa: E402
 from freecad_shipmesh.core.dictionary import ParametricOpening  # noqa: E402
 
 
-def _random_opening(rng, centre, size):
-    s = size * 10 ** rng.uniform(-1.2, -0.4)
-    a, b, r = rng.random(3) * s
+def _random_sides(rng, scale):
+    """(a, b, r) of a random opening: a rectangle, a circle, a slot or a rounded rectangle."""
+    a, b, r = rng.random(3) * scale
     kind = rng.integers(0, 4)
     if kind == 0:
         r = 0.0
@@ -27,6 +27,11 @@ def _random_opening(rng, centre, size):
         a = b = 0.0
     if kind == 2:
         b = 0.0
+    return a, b, r
+
+
+def _random_opening(rng, centre, size):
+    a, b, r = _random_sides(rng, size * 10 ** rng.uniform(-1.2, -0.4))
     if rng.random() < 0.05:
         r = 1e-4
     return ParametricOpening(x=centre[0] + rng.normal() * size * 0.4,
@@ -82,15 +87,7 @@ def test_an_openings_reach_holds_its_outline():
         corners = (rng.normal(size=(3, 3)) * 10 ** rng.uniform(0, 4)
                    + rng.normal(size=3) * 10 ** rng.uniform(0, 6))
         frames.append(core.frame_of(np.vstack([corners, corners[2] + corners[0] - corners[1]])))
-        scale = 10 ** rng.uniform(-1, 3)
-        a, b, r = rng.random(3) * scale
-        kind = rng.integers(0, 4)
-        if kind == 0:
-            r = 0.0
-        if kind == 1:
-            a = b = 0.0
-        if kind == 2:
-            b = 0.0
+        a, b, r = _random_sides(rng, 10 ** rng.uniform(-1, 3))
         openings.append(ParametricOpening(x=rng.normal() * 1e3, y=rng.normal() * 1e3,
                                           phi=rng.uniform(-360, 360), a=a, b=b, r=r))
     lo, hi = refine._opening_reach(openings, frames)
