@@ -18,6 +18,7 @@ import FreeCAD
 import Part
 
 from ..core import zones
+from .proxy import Stateless
 
 TYPE = "ShipMesh::FineZone"
 TYPE_PROPERTY = "ShipMeshType"  # the marker readers look for (as app.result's)
@@ -31,7 +32,7 @@ def _add(obj, kind, name, tooltip, group=GROUP):
     return True
 
 
-class ShipMeshFineZone:
+class ShipMeshFineZone(Stateless):
     """Proxy of the zone object: properties only, nothing in the pickle."""
 
     Type = TYPE
@@ -61,18 +62,6 @@ class ShipMeshFineZone:
     def execute(self, obj):
         """Nothing to compute: the mesher reads the properties."""
 
-    # FreeCAD 1.x calls dumps/loads, 0.20 __getstate__/__setstate__: nothing to keep.
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
 
 
 def make_fine_zone(doc, at, size=zones.DEFAULT_SIZE, use_thickness=False, radius=None,

@@ -687,19 +687,16 @@ def _structure_segments(dictionary, out):
                          if s.kind == "line")
     pairs.extend(dictionary.rod_array(r) for r in dictionary.rods.values())
     for _, _, edge in out.lines:
-        pairs.append((_np(edge.Vertexes[0].Point), _np(edge.Vertexes[-1].Point)))
+        pairs.append((shapes._xyz(edge.Vertexes[0].Point),
+                      shapes._xyz(edge.Vertexes[-1].Point)))
     return np.array(pairs, dtype=float).reshape(-1, 2, 3)
 
 
-def _np(vector):
-    return np.array([vector.x, vector.y, vector.z], dtype=float)
-
-
-def _cut_lines(face, axis, value, lo, hi, tol):
+def _cut_lines(face, outline, axis, value, lo, hi, tol):
     """The edges along which the rectangle of a zone_boxes.ZoneBox.cut_planes cuts a plate
-    face, less those on the face's own outline (an opening's side the box runs along). A face
-    lying in the rectangle's plane is not cut by it (its section would be the overlap's whole
-    outline)."""
+    face, less those on the face's own outline (`outline`, a compound of its edges: an
+    opening's side the box runs along). A face lying in the rectangle's plane is not cut by it
+    (its section would be the overlap's whole outline)."""
     box = face.BoundBox
     extent = ((box.XMin, box.XMax), (box.YMin, box.YMax), (box.ZMin, box.ZMax))[axis]
     if extent[1] - extent[0] <= tol and abs(extent[0] - value) <= tol:
@@ -711,7 +708,7 @@ def _cut_lines(face, axis, value, lo, hi, tol):
     out = []
     for edge in face.section(rectangle).Edges:
         middle = edge.valueAt(0.5 * (edge.FirstParameter + edge.LastParameter))
-        if min(e.distToShape(Part.Vertex(middle))[0] for e in face.Edges) > tol:
+        if Part.Vertex(middle).distToShape(outline)[0] > tol:
             out.append(edge)
     return out
 
@@ -735,21 +732,23 @@ def fine_zone_lines(dictionary, out, coarse):
         if plate.surface is not None or dictionary.is_warped(plate):
             continue  # not cut: its sections would be splines, which cost the fuzzy fuse 10x
             # its time (W1: 0.6 -> 6 s); meshed free on the zone's field (core.mesher)
+        outline = None
         for box in boxes:
             lo, hi = box.outer
             if any(f_hi[a] < lo[a] - tol or f_lo[a] > hi[a] + tol for a in range(3)):
                 continue
+            if outline is None:
+                outline = Part.Compound(face.Edges)
             for axis, value, r_lo, r_hi in box.cut_planes():
                 if f_hi[axis] < value - tol or f_lo[axis] > value + tol:
                     continue
-                lines += [(pid, "zone", e) for e in _cut_lines(face, axis, value, r_lo, r_hi,
-                                                                tol)]
+                lines += [(pid, "zone", e) for e in _cut_lines(face, outline, axis, value,
+                                                                r_lo, r_hi, tol)]
             origin, ex, ey = dictionary.plate_frame(plate)
             rays = [zone_boxes.corner_extensions(
                 [s.points for s in opening.segments((origin, ex, ey)) if s.kind == "line"],
                 box, tol) for opening in plate.openings]
             ends = zone_boxes.end_extensions(segments, origin, np.cross(ex, ey), box, tol)
-            outline = Part.Compound(face.Edges)
             rays.append([(a, b) for a, b in ends
                          if Part.Vertex(_vec(a)).distToShape(outline)[0] > tol
                          and face.isInside(_vec(a), tol, True)])

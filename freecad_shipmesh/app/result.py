@@ -10,7 +10,7 @@ Public API (App side, no GUI needed):
     apply_run(obj, outdir, sources, options)   # fill it from a run's output folder
     mesh(obj), report(obj), classes(obj) (core.quality.ElementQuality), defects(obj)
     fine_zones(obj) (report.json's fine_zones rows), zone_flags(obj) -> (inside, meets) of
-    zone_rule(shell, rows, centroids),
+    core.zones.zone_rule(shell, rows, centroids),
     zone_summary(obj) -> "fine-mesh zones: N elements, M outside the rule" or ""
     find_results(doc), is_result(obj)
 The GUI (freecad_shipmesh.gui.view_provider.make_result) adds the coloured view.
@@ -28,7 +28,7 @@ from ..core import quality
 from ..core import zones as core_zones
 from ..core.mesh import ShellMesh
 from ..core.options import MeshOptions
-from ..core.zone_boxes import ZONE_STRETCH
+from .proxy import Stateless
 
 TYPE = "ShipMeshResult"
 INDICATORS = (
@@ -70,7 +70,7 @@ def _add(obj, kind, name, group, tooltip, read_only=True):
             obj.setEditorMode(name, 1)
 
 
-class ShipMeshResult:
+class ShipMeshResult(Stateless):
     """Proxy of the App::FeaturePython result. State lives in properties, never in the pickle."""
 
     def __init__(self, obj):
@@ -131,18 +131,6 @@ class ShipMeshResult:
             cache[key] = value
         return cache[key]
 
-    # FreeCAD 1.x calls dumps/loads, 0.20 __getstate__/__setstate__: nothing to keep.
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
 
 
 def is_result(obj):
@@ -312,35 +300,14 @@ def fine_zones(obj):
     return obj.Proxy.cached(obj, "fine_zones", make)
 
 
-def zone_rule(shell, rows, centroids):
-    """(inside, meets): (E,) bools over the shell elements (quads first). ``inside``: the
-    centroid lies within a zone's radius of its point; ``meets``: inside, and the element keeps
-    the zone's rule, a quad with every angle within 60 to 120 degrees and no edge longer than
-    ZONE_STRETCH x the size (the smallest size of the zones it lies in)."""
-    n_quads = len(shell.quads)
-    limit = np.full(shell.n_shells, np.inf)
-    for row in rows:
-        near = np.linalg.norm(centroids - np.asarray(row["at"]), axis=1) <= row["radius"]
-        limit[near] = np.minimum(limit[near], ZONE_STRETCH * row["size"])
-    inside = np.isfinite(limit)
-    quads = np.flatnonzero(inside[:n_quads])
-    angle, lengths, _, _ = quality.quad_metrics(shell.nodes, shell.quads[quads])
-    eps = quality.LIMIT_EPS
-    square = np.all((angle >= core_zones.FINE_MIN_ANGLE - eps)
-                    & (angle <= core_zones.FINE_MAX_ANGLE + eps), axis=1)
-    short = lengths.max(axis=1, initial=0.0) <= limit[quads] * (1.0 + eps)
-    meets = np.zeros(shell.n_shells, dtype=bool)
-    meets[quads[square & short]] = True
-    return inside, meets
-
-
 def zone_flags(obj):
-    """zone_rule of the result's mesh and zones, or None without a mesh."""
+    """core.zones.zone_rule of the result's mesh and zones, or None without a mesh."""
     def make(o):
         shell, flags = mesh(o), classes(o)
         if shell is None or flags is None:
             return None
-        return zone_rule(shell, fine_zones(o), np.asarray(flags.centroid, dtype=float))
+        return core_zones.zone_rule(shell, fine_zones(o),
+                                    np.asarray(flags.centroid, dtype=float))
     return obj.Proxy.cached(obj, "zone_flags", make)
 
 

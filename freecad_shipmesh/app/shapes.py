@@ -994,7 +994,7 @@ def _reaching(dictionary, found, reader):
     kept = []
     for zone in found:
         _, distances = zones.plate_distances(dictionary, zone.at)
-        reach = zone.radius or zones.RADIUS_ELEMENTS * (zone.size or zones.DEFAULT_SIZE)
+        reach = zones.reach(zone)
         if len(distances) and np.min(distances) <= reach:
             kept.append(zone)
         else:

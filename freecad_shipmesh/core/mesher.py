@@ -547,10 +547,7 @@ def _field_along(c, boxes):
     xyz = np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))])
     field = zone_boxes.field_size(boxes, xyz)
-    n, _ = zone_boxes.graded_count(arc, field)
-    steps = np.diff(field)
-    one_way = np.all(steps >= -1e-9) or np.all(steps <= 1e-9)
-    return n, field if one_way else None
+    return zone_boxes.graded_count(arc, field), field if zone_boxes.one_way(field) else None
 
 
 def set_zone_field(boxes, coarse):
@@ -1172,9 +1169,7 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     reasons = {}
     seg, mapped = solve_segments(model, candidates, sizes,
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)
-    for c, (n, field) in band.items():
-        seg[c] = n
-        band[c] = field
+    seg.update((c, n) for c, (n, _) in band.items())
     info["curve_sizes"] = sizes.counts()
     balance_rings(model, mapped, seg)
     flips = 0
@@ -1186,9 +1181,10 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
                 surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
         if c in band:  # graded through a zone's transition, or left to its field
-            if band[c] is not None:
+            field = band[c][1]
+            if field is not None:
                 gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
-                                                    zone_boxes.progression(band[c], n))
+                                                    zone_boxes.progression(field, n))
         else:
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
     set_zone_field(refined.fine_zones, coarse)

@@ -104,22 +104,26 @@ def field_size(boxes, xyz):
 
 
 def graded_count(lengths, sizes):
-    """(segments, progression) of a curve through a zone's transition: `lengths` are the arc
-    lengths at which the field asks `sizes` (from the curve's start to its end). The count is
-    the integral of 1 / size along the curve; sizes that grow or shrink steadily make a
-    geometric progression from the first to the last, others a uniform spacing."""
+    """Segments of a curve through a zone's transition: `lengths` are the arc lengths at which
+    the field asks `sizes` (from the curve's start to its end); the count is the integral of
+    1 / size along the curve."""
     lengths, sizes = np.asarray(lengths, dtype=float), np.asarray(sizes, dtype=float)
     inverse = 1.0 / sizes
     integral = float(np.sum(0.5 * (inverse[1:] + inverse[:-1]) * np.diff(lengths)))
-    n = max(1, int(round(integral)))
-    return n, progression(sizes, n)
+    return max(1, int(round(integral)))
+
+
+def one_way(sizes):
+    """Whether sizes along a curve only grow or only shrink (a geometric progression can
+    follow them; sizes that fall and rise again pass the zone)."""
+    steps = np.diff(np.asarray(sizes, dtype=float))
+    return bool(np.all(steps >= -1e-9) or np.all(steps <= 1e-9))
 
 
 def progression(sizes, n):
-    """The ratio of successive segments on a curve of n segments whose sizes run as `sizes`:
-    (last / first) ** (1 / (n - 1)) where they run one way, else 1 (uniform)."""
-    steps = np.diff(np.asarray(sizes, dtype=float))
-    if n < 2 or not (np.all(steps >= -1e-9) or np.all(steps <= 1e-9)):
+    """The ratio of successive segments on a curve of n segments whose sizes run one way as
+    `sizes`: (last / first) ** (1 / (n - 1))."""
+    if n < 2:
         return 1.0
     return float((sizes[-1] / sizes[0]) ** (1.0 / (n - 1)))
 

@@ -18,7 +18,9 @@ import math
 import numpy as np
 
 from . import quality as quality_mod
+from . import zone_boxes
 from .dictionary import DictionaryError
+from .zone_boxes import ZONE_STRETCH
 
 DEFAULT_SIZE = 50.0  # mm: the class rules' fine mesh where the thickness does not set it
 RADIUS_ELEMENTS = 10.0  # the zone reaches this many of its elements from its point (class rule)
@@ -241,6 +243,14 @@ def _thickness(dictionary, pid):
     return float(value) if _is_number(value) and math.isfinite(value) and value > 0 else None
 
 
+def reach(zone):
+    """How far a zone reaches from its point before its size is resolved: its radius, else
+    RADIUS_ELEMENTS x its size ("t": x DEFAULT_SIZE)."""
+    if zone.radius is not None:
+        return zone.radius
+    return RADIUS_ELEMENTS * (DEFAULT_SIZE if zone.size is None else zone.size)
+
+
 def resolved(zones, dictionary):
     """New zones with a number for every size and radius, and a name: size "t" becomes the
     thickness of the plate nearest the point (the thinnest of the plates within the
@@ -257,14 +267,12 @@ def resolved(zones, dictionary):
         if wrong:
             errors += ["{}: {}".format(where, w) for w in wrong]
             continue
-        size, radius = zone.size, zone.radius
-        reach = radius if radius is not None else RADIUS_ELEMENTS * (
-            DEFAULT_SIZE if size is None else size)
+        size, radius, within = zone.size, zone.radius, reach(zone)
         ids, distances = plate_distances(dictionary, zone.at)
         nearest = float(distances.min()) if len(distances) else math.inf
-        if nearest > reach:
+        if nearest > within:
             errors.append("{}: no plate within {} mm of {}{}".format(
-                where, _g(reach), _point_text(zone.at),
+                where, _g(within), _point_text(zone.at),
                 " (the nearest, plate {}, is {:.1f} mm away)".format(
                     ids[int(np.argmin(distances))], nearest) if len(ids) else ""))
             continue
@@ -293,14 +301,6 @@ def resolved(zones, dictionary):
 # --- the mesh in a zone --------------------------------------------------------------------------
 
 
-def _centroids(mesh):
-    nodes = np.asarray(mesh.nodes, dtype=float)
-    return np.concatenate([nodes[mesh.quads].mean(axis=1) if len(mesh.quads)
-                           else np.zeros((0, 3)),
-                           nodes[mesh.triangles].mean(axis=1) if len(mesh.triangles)
-                           else np.zeros((0, 3))])
-
-
 def _float(value):
     return float(value) if math.isfinite(value) else None
 
@@ -310,17 +310,16 @@ def zone_rows(mesh, zones, element_quality=None, boxes=None):
     its radius (element centroids): elements, quads, triangles, edge_min and edge_max (mm),
     share_60_120 (% of those elements with every corner angle in [60, 120] degrees, triangles
     failing), area (mm2), needs (that area / size^2, rounded: the elements a fine mesh puts
-    there), with name, at, size and radius. ``element_quality`` (core.quality) gives the
-    centroids where the caller has them already. ``boxes`` (core.zone_boxes.ZoneBox, one per
-    zone, as the refinement laid them out) add ``transition``: the elements between the box
-    and the transition box, those the size field asks there (needs), and what the zone costs
-    over the coarse mesh (``added``: the needs of the box and the transition less the same
-    area at the coarse size)."""
+    there), with name, at, size and radius. ``element_quality`` (core.quality; measured here
+    where the caller has none) gives the centroids and areas. ``boxes``
+    (core.zone_boxes.ZoneBox, one per zone, as the refinement laid them out) add
+    ``transition``: the elements between the box and the transition box, those the size field
+    asks there (needs), and what the zone costs over the coarse mesh (``added``: the needs of
+    the box and the transition less the same area at the coarse size)."""
     n_quads = len(mesh.quads)
-    if element_quality is not None:
-        centroids = np.asarray(element_quality.centroid, dtype=float)
-    else:
-        centroids = _centroids(mesh)
+    if element_quality is None:
+        element_quality = quality_mod.element_quality(mesh)
+    centroids = np.asarray(element_quality.centroid, dtype=float)
     rows = []
     for k, zone in enumerate(zones):
         if zone.size is None or zone.radius is None:
@@ -332,9 +331,7 @@ def zone_rows(mesh, zones, element_quality=None, boxes=None):
         triangles = mesh.triangles[np.flatnonzero(inside[n_quads:])]
         q_angle, q_len, _, q_area = quality_mod.quad_metrics(mesh.nodes, quads)
         _, t_len, _, t_area = quality_mod.triangle_metrics(mesh.nodes, triangles)
-        eps = quality_mod.LIMIT_EPS
-        fine = np.all((q_angle >= FINE_MIN_ANGLE - eps) & (q_angle <= FINE_MAX_ANGLE + eps),
-                      axis=1)
+        fine = _square(q_angle)
         elements = len(quads) + len(triangles)
         lengths = np.concatenate([q_len.ravel(), t_len.ravel()])
         area = float(q_area.sum() + t_area.sum())
@@ -354,17 +351,40 @@ def zone_rows(mesh, zones, element_quality=None, boxes=None):
             "needs": int(round(area / float(zone.size) ** 2)),
         })
         if boxes is not None:
-            rows[-1]["transition"] = _transition(mesh, centroids, boxes[k])
+            rows[-1]["transition"] = _transition(
+                centroids, np.asarray(element_quality.area, dtype=float), boxes[k])
     return rows
 
 
-def _transition(mesh, centroids, box):
-    """The figures of a zone's transition (zone_rows' ``transition``)."""
-    from . import zone_boxes
+def _square(angle):
+    """(Q,) bools: every corner angle of a quad within [FINE_MIN_ANGLE, FINE_MAX_ANGLE]."""
+    eps = quality_mod.LIMIT_EPS
+    return np.all((angle >= FINE_MIN_ANGLE - eps) & (angle <= FINE_MAX_ANGLE + eps), axis=1)
 
-    _, _, _, q_area = quality_mod.quad_metrics(mesh.nodes, mesh.quads)
-    _, _, _, t_area = quality_mod.triangle_metrics(mesh.nodes, mesh.triangles)
-    area = np.concatenate([q_area, t_area])
+
+def zone_rule(shell, rows, centroids):
+    """(inside, meets): (E,) bools over the shell elements (quads first). ``inside``: the
+    centroid lies within a zone's radius of its point (``rows``: dicts or zone_rows rows with
+    at, size, radius); ``meets``: inside, and the element keeps the zone's rule, a quad with
+    every angle within 60 to 120 degrees and no edge longer than ZONE_STRETCH x the size (the
+    smallest size of the zones it lies in)."""
+    n_quads = len(shell.quads)
+    limit = np.full(shell.n_shells, np.inf)
+    for row in rows:
+        near = np.linalg.norm(centroids - np.asarray(row["at"]), axis=1) <= row["radius"]
+        limit[near] = np.minimum(limit[near], ZONE_STRETCH * row["size"])
+    inside = np.isfinite(limit)
+    quads = np.flatnonzero(inside[:n_quads])
+    angle, lengths, _, _ = quality_mod.quad_metrics(shell.nodes, shell.quads[quads])
+    short = lengths.max(axis=1, initial=0.0) <= limit[quads] * (1.0 + quality_mod.LIMIT_EPS)
+    meets = np.zeros(shell.n_shells, dtype=bool)
+    meets[quads[_square(angle) & short]] = True
+    return inside, meets
+
+
+def _transition(centroids, area, box):
+    """The figures of a zone's transition (zone_rows' ``transition``); ``area`` (E,) mm2 of
+    every element."""
     inner = _in_box(centroids, box.inner)
     band = _in_box(centroids, box.outer) & ~inner
     field = zone_boxes.field_size([box], centroids[band])

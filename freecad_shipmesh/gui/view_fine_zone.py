@@ -11,6 +11,7 @@ import FreeCADGui
 from pivy import coin
 
 from ..app import fine_zone
+from ..app.proxy import Stateless
 from . import resources
 
 SPHERE_COLOUR = (1.0, 0.8, 0.0)  # yellow: apart from every kind colour and result colour
@@ -27,7 +28,7 @@ def make_zone(doc, at, **options):
     return obj
 
 
-class ViewProviderFineZone:
+class ViewProviderFineZone(Stateless):
     """View provider proxy; the scene is built from the zone's properties, never pickled."""
 
     def __init__(self, vobj):
@@ -113,14 +114,3 @@ class ViewProviderFineZone:
             FreeCAD.Console.PrintWarning("ShipMesh: close the open task dialog first\n")
         return True
 
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None

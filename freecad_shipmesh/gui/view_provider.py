@@ -16,6 +16,7 @@ import FreeCADGui
 from pivy import coin
 
 from ..app import result as app_result
+from ..app.proxy import Stateless
 from . import preferences
 from . import resources
 
@@ -114,7 +115,7 @@ def plate_colors(n_plates):
 
 def face_colors(shell, flags, mode, colors, highlight=False, zone=None):
     """(Q+T, 3) colour of every shell element in the given mode (quads first). ``zone``: the
-    (inside, meets) of app.result.zone_rule, for "Fine zones" (None: no zone, all grey)."""
+    (inside, meets) of core.zones.zone_rule, for "Fine zones" (None: no zone, all grey)."""
     n = shell.n_shells
     neutral = np.asarray(colors["ColorNeutral"])
     if highlight:
@@ -141,7 +142,7 @@ def face_colors(shell, flags, mode, colors, highlight=False, zone=None):
     return out
 
 
-class ViewProviderShipMeshResult:
+class ViewProviderShipMeshResult(Stateless):
     """View provider proxy; the scene is rebuilt from the result's mesh, never pickled."""
 
     def __init__(self, vobj):
@@ -388,17 +389,6 @@ class ViewProviderShipMeshResult:
         open_report(vobj.Object)
         return True
 
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
 
 
 def _enumeration(vobj, name):

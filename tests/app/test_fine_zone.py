@@ -2,6 +2,7 @@
 dictionary's fine_zones by app.shapes.dictionary_from_document and never taken for a shape; the
 result of a run keeps its zones (app.result.FineZones) through save and reopen."""
 
+import contextlib
 import io
 import json
 
@@ -33,6 +34,19 @@ def doc():
         FreeCAD.closeDocument(name)
 
 
+@contextlib.contextmanager
+def _reopened(doc, path, name):
+    """Object `name` of `doc` once the document is saved to `path`, closed and opened again;
+    the reopened document is closed afterwards."""
+    doc.saveAs(str(path))
+    FreeCAD.closeDocument(doc.Name)
+    again = FreeCAD.openDocument(str(path))
+    try:
+        yield again.getObject(name)
+    finally:
+        FreeCAD.closeDocument(again.Name)
+
+
 def _deck(doc):
     """A 2000 x 1000 mm deck face at z = 500, from a Part box's top face."""
     deck = doc.addObject("Part::Feature", "Deck")
@@ -58,20 +72,13 @@ def test_properties_survive_save_and_reopen(doc, tmp_path):
     obj = fine_zone.make_fine_zone(doc, (1.5, -2.0, 3.25), size=12.0, use_thickness=True,
                                    radius=240.0, name="Toe")
     obj.Label = "Bracket toe"
-    path = str(tmp_path / "zone.FCStd")
-    doc.saveAs(path)
-    FreeCAD.closeDocument(doc.Name)
-    reopened = FreeCAD.openDocument(path)
-    try:
-        obj = reopened.getObject("Toe")
+    with _reopened(doc, tmp_path / "zone.FCStd", "Toe") as obj:
         assert fine_zone.is_fine_zone(obj)
         assert isinstance(obj.Proxy, fine_zone.ShipMeshFineZone)
         assert tuple(obj.Center) == (1.5, -2.0, 3.25)
         assert obj.Size.Value == 12.0 and obj.UseThickness and obj.Radius.Value == 240.0
         assert fine_zone.zone_of(obj) == zones.FineZone(at=(1.5, -2.0, 3.25), size=None,
                                                         radius=240.0, name="Bracket toe")
-    finally:
-        FreeCAD.closeDocument(reopened.Name)
 
 
 def test_the_reader_puts_the_zone_in_fine_zones_and_meshes_the_face(doc):
@@ -180,30 +187,16 @@ def test_the_result_keeps_its_zones_through_save_and_reopen(doc, tmp_path):
     assert np.count_nonzero(meets) == row["elements"]  # 50 mm quads, all square
     summary = "fine-mesh zones: {} elements, 0 outside the rule".format(row["elements"])
     assert app_result.zone_summary(obj) == summary
-    path = str(tmp_path / "result.FCStd")
-    name = obj.Name
-    doc.saveAs(path)
-    FreeCAD.closeDocument(doc.Name)
-    reopened = FreeCAD.openDocument(path)
-    try:
-        obj = reopened.getObject(name)
+    with _reopened(doc, tmp_path / "result.FCStd", obj.Name) as obj:
         assert json.loads(obj.FineZones) == data["fine_zones"]
         assert app_result.fine_zones(obj)[0]["at"] == [1000.0, 500.0, 500.0]
         assert app_result.zone_summary(obj) == summary
-    finally:
-        FreeCAD.closeDocument(reopened.Name)
 
 
 def test_a_result_without_zones_has_none_and_an_older_file_opens(doc, tmp_path):
     obj, data = _meshed_deck(doc, tmp_path)
     obj.removeProperty("FineZones")  # as a result saved before the property existed
-    path = str(tmp_path / "old.FCStd")
-    name = obj.Name
-    doc.saveAs(path)
-    FreeCAD.closeDocument(doc.Name)
-    reopened = FreeCAD.openDocument(path)
-    try:
-        obj = reopened.getObject(name)
+    with _reopened(doc, tmp_path / "old.FCStd", obj.Name) as obj:
         assert "FineZones" in obj.PropertiesList and obj.FineZones == ""
         # its report.json has them: read from there
         assert [r["name"] for r in app_result.fine_zones(obj)] == ["Mid"]
@@ -214,5 +207,3 @@ def test_a_result_without_zones_has_none_and_an_older_file_opens(doc, tmp_path):
         assert app_result.zone_summary(obj) == ""
         inside, meets = app_result.zone_flags(obj)
         assert not inside.any() and not meets.any()
-    finally:
-        FreeCAD.closeDocument(reopened.Name)

@@ -137,6 +137,28 @@ def screenshot(name, width=1200, height=800, fit=True):
     return path
 
 
+def view_image(name, orient):
+    """The active 3D view turned by `orient` ("viewTop", "viewIsometric"), fitted, saved at its
+    own size (so screen points are image points), checked not blank: (QImage, view)."""
+    from freecad_shipmesh.gui.qt import QtGui
+
+    view = FreeCADGui.ActiveDocument.ActiveView
+    getattr(view, orient)()
+    view.fitAll()
+    process_events(0.2)
+    width, height = view.getSize()
+    path = screenshot(name, width, height, fit=False)
+    assert_not_blank(path)
+    return QtGui.QImage(str(path)), view
+
+
+def pixel(image, view, point):
+    """The image's (r, g, b) where ``point`` (mm) is drawn; the image is the view's size."""
+    x, y = view.getPointOnScreen(*point)
+    rgb = image.pixel(int(x), image.height() - 1 - int(y))
+    return (rgb >> 16) & 255, (rgb >> 8) & 255, rgb & 255
+
+
 def image_stats(path, step=5):
     """(distinct colours, share of non-white pixels) of a sample of the image's pixels."""
     from freecad_shipmesh.gui.qt import QtGui

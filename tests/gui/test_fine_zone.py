@@ -7,9 +7,9 @@ import pathlib
 import FreeCAD
 import FreeCADGui
 
-from conftest import assert_not_blank
 from conftest import process_events
-from conftest import screenshot
+from conftest import pixel
+from conftest import view_image
 from conftest import wait_for
 from conftest import window_screenshot
 from freecad_shipmesh.app import fine_zone
@@ -162,13 +162,6 @@ def test_meshing_the_deck_alone_takes_the_zone_along(new_doc, monkeypatch):
         close_panel(panel)
 
 
-def _pixel(image, view, point):
-    """The image's (r, g, b) where ``point`` (mm) is drawn; the image is the view's size."""
-    x, y = view.getPointOnScreen(*point)
-    rgb = image.pixel(int(x), image.height() - 1 - int(y))
-    return (rgb >> 16) & 255, (rgb >> 8) & 255, rgb & 255
-
-
 def _web_on_deck(doc):
     """The deck, and a 600 mm web on it along y = 1000 with a lightening hole of 150 mm."""
     import Part
@@ -191,8 +184,6 @@ def _sub_name(shape, kind, test):
 
 
 def test_screenshot_shows_translucent_spheres_over_the_plates(new_doc):
-    from freecad_shipmesh.gui.qt import QtGui
-
     deck, web = _web_on_deck(new_doc)
     toe = _sub_name(web.Shape, "Vertex", lambda v: v.Point == FreeCAD.Vector(3000, 1000, 0))
     arc = _sub_name(web.Shape, "Edge", lambda e: e.Curve.TypeId == "Part::GeomCircle")
@@ -204,17 +195,10 @@ def test_screenshot_shows_translucent_spheres_over_the_plates(new_doc):
     assert zones[0].Center == FreeCAD.Vector(3000, 1000, 0)
     assert abs((zones[1].Center - FreeCAD.Vector(1500, 1000, 300)).Length - 150.0) < 1e-6
     FreeCADGui.Selection.clearSelection()
-    view = FreeCADGui.ActiveDocument.ActiveView
-    view.viewIsometric()
-    view.fitAll()
-    process_events(0.2)
-    width, height = view.getSize()
-    path = screenshot("fine_zone", width, height, fit=False)
-    assert_not_blank(path)
-    image = QtGui.QImage(str(path))
-    in_zone = _pixel(image, view, (2800.0, 850.0, 0.0))  # the deck, inside the toe's sphere
-    away = _pixel(image, view, (800.0, 300.0, 0.0))  # the deck, far from both zones
-    edge = _pixel(image, view, (3000.0, 800.0, 0.0))  # the deck's edge, inside the sphere
+    image, view = view_image("fine_zone", "viewIsometric")
+    in_zone = pixel(image, view, (2800.0, 850.0, 0.0))  # the deck, inside the toe's sphere
+    away = pixel(image, view, (800.0, 300.0, 0.0))  # the deck, far from both zones
+    edge = pixel(image, view, (3000.0, 800.0, 0.0))  # the deck's edge, inside the sphere
     assert in_zone[0] > in_zone[2] + 30, "no yellow sphere over the deck: {}".format(in_zone)
     assert away[2] > away[0], "the deck is not in its own colour away from the zones"
     assert sum(edge) < sum(in_zone), "the deck's edge does not show through the sphere"

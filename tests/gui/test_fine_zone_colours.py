@@ -9,19 +9,16 @@ import json
 import numpy as np
 
 import FreeCAD
-import FreeCADGui
 
-from conftest import assert_not_blank
-from conftest import process_events
-from conftest import screenshot
+from conftest import pixel
 from conftest import synthetic_run
+from conftest import view_image
 from conftest import wait_for
 from freecad_shipmesh.app import result as app_result
 from freecad_shipmesh.gui import preferences
 from freecad_shipmesh.gui import task_mesh
 from freecad_shipmesh.gui import view_provider
 from freecad_shipmesh.gui.view_fine_zone import make_zone
-from test_fine_zone import _pixel
 from test_mesh_for_class import needs_cli
 from test_mesh_for_class import run_to_end
 
@@ -120,25 +117,16 @@ def test_zone_elements_are_green_a_broken_one_red_the_rest_grey(new_doc, clean_e
         "rule".format(row["elements"] + 1, outside)
     assert row["elements"] + 1 == np.count_nonzero(near) and 3 <= outside <= 6
 
-    view = FreeCADGui.ActiveDocument.ActiveView
-    view.viewTop()
-    view.fitAll()
-    process_events(0.2)
-    width, height = view.getSize()
-    shot = screenshot("fine_zone_colours", width, height, fit=False)
-    assert_not_blank(shot)
-    from freecad_shipmesh.gui.qt import QtGui
-
-    image = QtGui.QImage(str(shot))
+    image, view = view_image("fine_zone_colours", "viewTop")
     centroids = _centroids(spoilt)
     sample = {"green": centroids[np.flatnonzero(near & ~is_red)[0]],
               "red": centroids[bent[0]], "grey": np.array([300.0, 300.0, 0.0])}
     sample["grey"] = centroids[np.argmin(np.linalg.norm(centroids - sample["grey"], axis=1))]
-    r, g, b = _pixel(image, view, sample["green"])
+    r, g, b = pixel(image, view, sample["green"])
     assert g > r + 60 and g > b + 60, "no green in the zone: {}".format((r, g, b))
-    r, g, b = _pixel(image, view, sample["red"])
+    r, g, b = pixel(image, view, sample["red"])
     assert r > g + 100 and r > b + 100, "the broken quad is not red: {}".format((r, g, b))
-    grey = _pixel(image, view, sample["grey"])
+    grey = pixel(image, view, sample["grey"])
     assert max(grey) - min(grey) < 30 and min(grey) > 120, "not grey away: {}".format(grey)
 
 
