@@ -14,6 +14,7 @@ build/bench/gui_route.txt, since FreeCAD's GUI keeps stdout to itself.
 
 import os
 import pathlib
+import resource
 import subprocess
 import sys
 import tempfile
@@ -54,16 +55,24 @@ def _until_done(panel, limit=300.0):
 
 
 def _gui_run(doc):
-    """(click to coloured result, the worker's own time) of one Mesh for class run."""
+    """(click to coloured result, the worker's own time, the GUI process's CPU seconds over
+    that time) of one Mesh for class run."""
     panel = task_mesh.open_panel(doc)
     _pump(0.5)
-    started = time.monotonic()
+    started, cpu = time.monotonic(), _cpu()
     panel.start()
     _until_done(panel)
     total, worker = time.monotonic() - started, panel.run.elapsed()
+    cpu = _cpu() - cpu
     FreeCADGui.Control.closeDialog()
     _pump(0.5)
-    return total, worker
+    return total, worker, cpu
+
+
+def _cpu():
+    """CPU seconds (user + system) of this process, the GUI's, its children left out."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _headless_run(json_path, folder):
@@ -89,11 +98,12 @@ def main():
         json_path = os.path.join(tmp, "g1.json")
         formats.dump(shapes.dictionary_from_document(doc, warnings=[]), json_path)
         for k in range(int(os.environ.get("SHIPMESH_BENCH_RUNS", "3"))):
-            total, worker = _gui_run(doc)
+            total, worker, cpu = _gui_run(doc)
             headless = _headless_run(json_path, os.path.join(tmp, "out{}".format(k)))
-            lines.append("run {}: GUI {:.2f} s (its worker {:.2f} s, the GUI's own {:.2f} s); "
-                         "headless {:.2f} s; GUI over headless {:+.2f} s".format(
-                             k + 1, total, worker, total - worker, headless, total - headless))
+            lines.append("run {}: GUI {:.2f} s (its worker {:.2f} s, the GUI's own {:.2f} s, "
+                         "the GUI process's CPU {:.2f} s); headless {:.2f} s; GUI over "
+                         "headless {:+.2f} s".format(k + 1, total, worker, total - worker, cpu,
+                                                     headless, total - headless))
     with open(os.path.join(OUT, "gui_route.txt"), "w", encoding="utf-8") as handle:
         handle.write("\n".join(lines) + "\n")
     for line in lines:

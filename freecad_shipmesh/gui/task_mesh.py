@@ -279,6 +279,72 @@ class WorkerRun:
         self.on_done(ok, message)
 
 
+class PanelUpdates:
+    """The worker's log lines and progress, shown at most every UPDATE_INTERVAL_MS. Under
+    FreeCAD every widget change recomposes the main window with its 3D view (a
+    QOpenGLWidget): on this project's machine (software OpenGL) 30-100 ms of CPU a change,
+    2.5 s for designer G1's 25 progress lines, taken from the worker's two cores while it runs.
+    Lines arriving together are appended in one change; the bar and the stage label show the
+    latest; a new stage shows at once. (The label's repaint is the cost, not its layout: a
+    fixed size policy saves nothing.)"""
+
+    def __init__(self, form, interval_ms=None):
+        self.form = form
+        self.lines = []
+        self.value = None
+        self.label = None
+        self.stage = None
+        self.timer = QtCore.QTimer()
+        self.timer.setSingleShot(True)
+        self.timer.setInterval(UPDATE_INTERVAL_MS if interval_ms is None else interval_ms)
+        self.timer.timeout.connect(self.flush)
+
+    def log(self, line):
+        self.lines.append(line)
+        self._later()
+
+    def progress(self, stage, value, label):
+        """`value` (0-100; None: leave the bar) is shown only if it moves the bar on. A new
+        stage is shown at once (load, refine, mesh, quality, report: a handful a run), the
+        lines within one (a part meshed, a face class copied) at most every interval."""
+        if value is not None:
+            self.value = value if self.value is None else max(self.value, value)
+        self.label = label
+        if stage != self.stage:
+            self.stage = stage
+            self.flush()
+        else:
+            self._later()
+
+    def _later(self):
+        if not self.timer.isActive():
+            self.timer.start()
+
+    def flush(self):
+        """Show what is pending now."""
+        self.timer.stop()
+        f = self.form
+        if self.lines:
+            f.te_log.appendPlainText("\n".join(self.lines))
+            self.lines = []
+        if self.value is not None and self.value >= f.progress.value():
+            f.progress.setValue(self.value)
+        self.value = None
+        if self.label is not None:
+            f.l_stage.setText(self.label)
+            self.label = None
+
+    def clear(self):
+        """Forget what is pending (a new run starts)."""
+        self.timer.stop()
+        self.lines, self.value, self.label, self.stage = [], None, None, None
+
+
+UPDATE_INTERVAL_MS = 500  # the panel shows the worker's progress twice a second at most:
+# designer G1's 25 lines at 10 a second cost the GUI 1.03 CPU s shown at once, 0.43 s every
+# 250 ms, 0.25 s every 500 ms (Xvfb, software OpenGL)
+
+
 class TaskMeshPanel:
     """Task panel: options, Mesh / Cancel, progress, live log, defect list."""
 
@@ -297,6 +363,7 @@ class TaskMeshPanel:
         self.message = ""
         self.log_lines = []
         self.form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskMesh"))
+        self.updates = PanelUpdates(self.form)
         self.form.setWindowIcon(QtGui.QIcon(resources.icon("ShipMesh_MeshForClass")))
         self._fill_options()
         self.form.pb_mesh.clicked.connect(self.start)
@@ -320,6 +387,7 @@ class TaskMeshPanel:
         """Close: a running worker is killed first; the document keeps what it has."""
         if self.run is not None and self.run.running():
             self.cancel()
+        self.updates.clear()
         self._cleanup()
         if app_result.is_alive(self.result):
             gui_defects.clear(self.result)  # the whole mesh again, nothing cut away
@@ -413,7 +481,7 @@ class TaskMeshPanel:
 
     def log(self, line):
         self.log_lines.append(line)
-        self.form.te_log.appendPlainText(line)
+        self.updates.log(line)
 
     def show_message(self, text, error=False):
         self.message = text
@@ -429,6 +497,7 @@ class TaskMeshPanel:
         if self.is_running():
             return False
         self.outcome = None
+        self.updates.clear()
         self.form.te_log.clear()
         self.log_lines = []
         self.form.progress.setValue(0)
@@ -488,14 +557,14 @@ class TaskMeshPanel:
 
     def _progress(self, stage, fraction, message):
         value = int(round(100 * min(max(fraction, 0.0), 1.0)))
-        if stage in STAGES and value >= self.form.progress.value():
-            self.form.progress.setValue(value)
         label = stage.capitalize()
         if stage in STAGES[:-1]:
             label = "{} ({}/{})".format(label, STAGES.index(stage) + 1, len(STAGES) - 1)
-        self.form.l_stage.setText("{}: {}".format(label, message) if message else label)
+        self.updates.progress(stage, value if stage in STAGES else None,
+                              "{}: {}".format(label, message) if message else label)
 
     def _done(self, ok, message):
+        self.updates.flush()
         self._set_running(False)
         if ok:
             try:
@@ -516,6 +585,7 @@ class TaskMeshPanel:
                     self.log(zones)
                     text += "\n" + zones[0].upper() + zones[1:]
                 self.show_message(text)
+            self.updates.flush()
             self._cleanup()
             return
         if self.run is not None and self.run.cancelled:
@@ -528,6 +598,7 @@ class TaskMeshPanel:
         self._cleanup()
 
     def _fail(self, message):
+        self.updates.flush()
         self.outcome = "failed"
         self._set_running(False)
         self.form.l_stage.setText("Failed")

@@ -287,3 +287,31 @@ def test_structured_rings_are_off_by_default_and_reach_the_worker_when_ticked(sa
         assert "--opening-rings" in task_mesh.option_arguments(panel.options())
     finally:
         close_panel(panel)
+
+
+def test_the_worker_s_lines_within_a_stage_are_shown_together(sample_doc):
+    """Every widget change recomposes the window with its 3D view (task_mesh.PanelUpdates):
+    a stage's many lines are shown at most every UPDATE_INTERVAL_MS, a new stage at once, and
+    no line is lost."""
+    from conftest import process_events
+
+    panel = open_panel_by_command()
+    try:
+        shown = []
+        panel.form.progress.valueChanged.connect(shown.append)
+        panel._progress("refine", 0.2, "fused")
+        assert shown == [20] and panel.form.l_stage.text().endswith("fused")
+        for k in range(20):
+            panel.log("[mesh] part {} of 20 meshed".format(k + 1))
+            panel._progress("mesh", 0.3 + 0.01 * k, "part {} of 20 meshed".format(k + 1))
+        assert shown == [20, 30], "a new stage shows at once, the rest waits"
+        assert panel.form.te_log.toPlainText().count("part") == 1
+        assert wait_for(lambda: panel.form.progress.value() == 49,
+                        3 * task_mesh.UPDATE_INTERVAL_MS / 1000.0)
+        process_events(0.1)
+        assert shown == [20, 30, 49]
+        assert panel.form.te_log.toPlainText().count("part") == 20
+        assert panel.form.l_stage.text().endswith("part 20 of 20 meshed")
+        assert len(panel.log_lines) == 20
+    finally:
+        close_panel(panel)
