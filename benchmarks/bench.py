@@ -8,8 +8,8 @@ G1 against the seed paper's code (`make bench-seed` sets up its venv; runs alter
 its, SHIPMESH_BENCH_SEED_RUNS times each), the exponent of time against elements over the
 sample, and the part of the GUI's route that runs without a GUI (document -> dictionary, and
 the result loaded into a document). Prints a table; asserts nothing (machines here are noisy:
-compare ratios within one run; SHIPMESH_BENCH_PARTS picks among reference, growth, corpus,
-seed and gui). Peak MB is the largest resident size of one process of that run
+compare ratios within one run; SHIPMESH_BENCH_PARTS picks among reference, openings,
+growth, corpus, seed and gui). Peak MB is the largest resident size of one process of that run
 (its own or its Gmsh process's)."""
 
 import json
@@ -79,7 +79,8 @@ def main():
                       "qual", "total", "wall s", "peak MB"))
     print(header)
     sys.path.insert(0, str(ROOT))
-    parts = os.environ.get("SHIPMESH_BENCH_PARTS", "reference,growth,corpus,seed,gui").split(",")
+    parts = os.environ.get("SHIPMESH_BENCH_PARTS",
+                           "reference,openings,growth,corpus,seed,gui").split(",")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         for key, name in FILES.items() if "reference" in parts else ():
@@ -95,10 +96,34 @@ def main():
             s = SEED[key]
             print("{:10s} {:>7} {:>6.3f} {:>5.1f} {:>5.1f} {:>6.1f} {:>6.3f} {:>41}".format(
                 "  seed", s[5], s[0], s[1], s[2], s[3], s[4], "{:.1f} s".format(s[6])))
-        for name, part in (("growth", growth_rows), ("corpus", corpus_rows),
-                           ("seed", seed_rows), ("gui", gui_rows)):
+        for name, part in (("openings", openings_rows), ("growth", growth_rows),
+                           ("corpus", corpus_rows), ("seed", seed_rows), ("gui", gui_rows)):
             if name in parts:
                 part(tmp)
+
+
+def openings_rows(tmp):
+    """Issue 15's openings test (core.openings_sample: a deck and a web holding every opening
+    kind at every rotation, 250 mm elements): the row, and each plate's lambda and xi beside
+    the issue's targets (lambda >= 96, xi >= 50 on the whole)."""
+    from freecad_shipmesh.core import formats, openings_sample, quality
+    from freecad_shipmesh.core.mesh import ShellMesh
+
+    source = tmp / "openings.json"
+    formats.dump(openings_sample.model(), source)
+    report, wall, err = run(["mesh", str(source)], tmp / "openings")
+    if report is None:
+        print("{:10s} FAILED {}".format("openings", err))
+        return
+    print(row("openings", report, wall))
+    mesh = ShellMesh.load_npz(str(tmp / "openings" / "mesh.npz"))
+    q = quality.element_quality(mesh)
+    plates = ", ".join("{} {}: lambda {:.1f}, xi {:.1f}".format(
+        mesh.plate_kind[k], pid, 100.0 * q.conforming[q.plate == k].mean(),
+        100.0 * q.regular[q.plate == k].mean()) for k, pid in enumerate(mesh.plate_ids))
+    print("{:10s} {}; density {:.2f}; targets lambda >= 96, xi >= 50: {}".format(
+        "openings", plates, report["element_density"],
+        "met" if report["lambda"] >= 96.0 and report["xi"] >= 50.0 else "not met"))
 
 
 def growth_rows(tmp):
