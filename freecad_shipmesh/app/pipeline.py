@@ -608,8 +608,49 @@ class RunLimit:
         raise self.stop
 
 
+STANDBY = "standby"  # the GUI's warm worker (see standby): not a command users type
+
+
+def standby(stream=None):
+    """The GUI's warm worker: ``shipmesh standby`` imports what a run needs (FreeCAD, Part,
+    numpy and this package's modules: 0.25-0.35 s of every run's start here), then waits for
+    one command line on stdin (a JSON list of arguments, as for main) and runs it, so the
+    Mesh for class panel, which starts one when it opens, meshes as soon as Mesh is clicked.
+    An empty or closed stdin ends it (exit 0); a line that is not a list of strings exits 2."""
+    from ..freecad_path import ensure_freecad
+
+    ensure_freecad()
+    import FreeCAD  # noqa: F401
+    import Part  # noqa: F401
+
+    from ..core import exports  # noqa: F401
+    from ..core import quality  # noqa: F401
+    from ..core import report  # noqa: F401
+    from ..core import validation  # noqa: F401
+    from ..core import zones  # noqa: F401
+    from . import refine  # noqa: F401
+    from . import shapes  # noqa: F401
+
+    line = (stream or sys.stdin).readline()
+    if not line.strip():
+        return EXIT_OK
+    try:
+        argv = json.loads(line)
+    except ValueError:
+        argv = None
+    if (not isinstance(argv, list) or not all(isinstance(a, str) for a in argv)
+            or argv[:1] == [STANDBY]):
+        sys.stderr.write("shipmesh standby: expected one line, a JSON list of the arguments "
+                         "of a run, got {!r}\n".format(line[:200]))
+        return EXIT_BAD_INPUT
+    return main(argv)
+
+
 def main(argv=None):
     """The headless run's entry point: its exit code (docs/CONTRACTS.md)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == [STANDBY]:
+        return standby()
     parser = build_parser()
     args = parser.parse_args(argv)
     progress = Progress(args.progress_format)

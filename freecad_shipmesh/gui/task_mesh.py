@@ -27,6 +27,7 @@ import FreeCAD
 import FreeCADGui
 
 from ..app import result as app_result
+from ..app.pipeline import STANDBY as STANDBY_COMMAND
 from ..app.pipeline import option_arguments
 from ..app.pipeline import worker_command as isolated_worker
 from ..app.pipeline import worker_environment
@@ -141,10 +142,94 @@ def export_input(objects, path, warnings):
     return dictionary
 
 
-class WorkerRun:
-    """One run of the worker process, reporting through callbacks (all in the GUI thread)."""
+def _worker_process(arguments, workdir=None):
+    """A started QProcess running ``arguments``: below the GUI's priority, in a process group
+    of its own, with worker_environment(), in `workdir` (not FreeCAD's working directory)."""
+    process = QtCore.QProcess()
+    env = QtCore.QProcessEnvironment.systemEnvironment()
+    env.insert("PYTHONUNBUFFERED", "1")
+    for name, value in worker_environment().items():
+        env.insert(name, value)
+    process.setProcessEnvironment(env)
+    if workdir:
+        process.setWorkingDirectory(workdir)
+    program, args = arguments[0], list(arguments[1:])
+    nice = shutil.which("nice") if os.name == "posix" else None
+    if nice:  # below the GUI: its Gmsh processes take both cores, the GUI stays responsive
+        program, args = nice, ["-n", str(WORKER_NICENESS), program] + args
+    setsid = shutil.which("setsid") if os.name == "posix" else None
+    if setsid:  # its own process group, so a kill reaches Gmsh's helper processes too
+        program, args = setsid, [program] + args
+    process.start(program, args)
+    return process
 
-    def __init__(self, arguments, on_progress, on_log, on_done, time_limit, workdir=None):
+
+def _kill_process_group(process, pid=None):
+    """SIGKILL to the process group of `process` (setsid made it its own), then the process."""
+    if pid is None:
+        try:
+            pid = int(process.processId())
+        except (AttributeError, TypeError):
+            pid = None
+    if pid and pid > 0 and os.name == "posix":
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError, OSError):
+            pass
+    process.kill()
+
+
+class Standby:
+    """A worker started ahead, while the user sets the options (pipeline.standby): it has
+    imported FreeCAD, Part, numpy and the mesher's modules when Mesh is clicked, and takes the
+    run's arguments on its stdin (the click to the coloured result 0.25-0.35 s shorter on
+    designer G1 here). Not with the test hook (WORKER_ENV): a stand-in worker does its own
+    thing."""
+
+    def __init__(self):
+        self.workdir = tempfile.mkdtemp(prefix="shipmesh-standby-")
+        self.process = _worker_process(isolated_worker(python_executable(), resources.CLI)
+                                       + [STANDBY_COMMAND], self.workdir)
+
+    @classmethod
+    def start(cls):
+        """A Standby, or None where the test hook names the worker."""
+        if os.environ.get(WORKER_ENV, "").strip():
+            return None
+        return cls()
+
+    def take(self):
+        """(the waiting process, its folder), handed over: the run's folder is the standby's
+        (the process is None if it is gone: the run starts afresh there)."""
+        process, self.process = self.process, None
+        if process is not None and process.state() != QtCore.QProcess.Running:
+            process.kill()
+            process = None
+        return process, self.workdir
+
+    def close(self):
+        """End a standby never taken (end_waiting) and remove its folder."""
+        end_waiting(self.process)
+        self.process = None
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+
+def end_waiting(process):
+    """End a standby process that got no command: its stdin closed (it exits at once), killed
+    if still there after KILL_WAIT_MS."""
+    if process is not None:
+        process.closeWriteChannel()
+        if not process.waitForFinished(KILL_WAIT_MS):
+            _kill_process_group(process)
+            process.waitForFinished(KILL_WAIT_MS)
+
+
+class WorkerRun:
+    """One run of the worker process, reporting through callbacks (all in the GUI thread).
+    `standby`: a Standby's process to run it in (its command line goes to its stdin)."""
+
+    def __init__(self, arguments, on_progress, on_log, on_done, time_limit, workdir=None,
+                 standby=None):
         self.on_progress, self.on_log, self.on_done = on_progress, on_log, on_done
         self.time_limit = time_limit
         self.started = time.monotonic()
@@ -153,30 +238,21 @@ class WorkerRun:
         self.pid = None
         self._buffer = {"err": b"", "out": b""}
         self._done = False
-        self.process = QtCore.QProcess()
-        env = QtCore.QProcessEnvironment.systemEnvironment()
-        env.insert("PYTHONUNBUFFERED", "1")
-        for name, value in worker_environment().items():
-            env.insert(name, value)
-        self.process.setProcessEnvironment(env)
-        if workdir:  # the run's own folder, not FreeCAD's working directory
-            self.process.setWorkingDirectory(workdir)
+        self.on_log("$ " + " ".join(shlex.quote(a) for a in arguments))
+        self.process = standby if standby is not None else _worker_process(arguments, workdir)
         self.process.readyReadStandardError.connect(lambda: self._read("err"))
         self.process.readyReadStandardOutput.connect(lambda: self._read("out"))
         self.process.finished.connect(self._finished)
         self.process.errorOccurred.connect(self._error)
+        if standby is not None:  # the command after the worker's own program and script
+            command = arguments[len(worker_command()):]
+            self.process.write((json.dumps(command) + "\n").encode("utf-8"))
+            self.process.closeWriteChannel()
+            if self.process.state() != QtCore.QProcess.Running:
+                QtCore.QTimer.singleShot(0, self._finished)
         self.timer = QtCore.QTimer()
         self.timer.setSingleShot(True)
         self.timer.timeout.connect(self._timeout)
-        program, args = arguments[0], list(arguments[1:])
-        nice = shutil.which("nice") if os.name == "posix" else None
-        if nice:  # below the GUI: its Gmsh processes take both cores, the GUI stays responsive
-            program, args = nice, ["-n", str(WORKER_NICENESS), program] + args
-        setsid = shutil.which("setsid") if os.name == "posix" else None
-        if setsid:  # its own process group, so a kill reaches Gmsh's helper processes too
-            program, args = setsid, [program] + args
-        self.on_log("$ " + " ".join(shlex.quote(a) for a in arguments))
-        self.process.start(program, args)
         self.timer.start(int(time_limit * 1000))
 
     def running(self):
@@ -209,13 +285,7 @@ class WorkerRun:
         self.on_progress(stage, fraction, message)
 
     def _kill_group(self):
-        pid = self.pid or self._process_id()
-        if pid and os.name == "posix":
-            try:
-                os.killpg(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError, OSError):
-                pass
-        self.process.kill()
+        _kill_process_group(self.process, self.pid or self._process_id())
 
     def _process_id(self):
         try:
@@ -340,6 +410,7 @@ class PanelUpdates:
         self.lines, self.value, self.label, self.stage = [], None, None, None
 
 
+STANDBY_DELAY_MS = 1000  # after a run, the next warm worker starts once the result is drawn
 UPDATE_INTERVAL_MS = 500  # the panel shows the worker's progress twice a second at most:
 # designer G1's 25 lines at 10 a second cost the GUI 1.03 CPU s shown at once, 0.43 s every
 # 250 ms, 0.25 s every 500 ms (Xvfb, software OpenGL)
@@ -378,6 +449,19 @@ class TaskMeshPanel:
         table.itemSelectionChanged.connect(self._defect_chosen)
         self._describe_input()
         self._set_running(False)
+        self.standby = None
+        self.closed = False
+        self._prepare_standby()
+
+    def _prepare_standby(self):
+        """A warm worker for the next Mesh click (Standby), while the panel is open and idle."""
+        if self.standby is None and not self.closed and not self.is_running():
+            self.standby = Standby.start()
+
+    def _close_standby(self):
+        if self.standby is not None:
+            self.standby.close()
+            self.standby = None
 
     # -- FreeCAD task dialog interface ----------------------------------------------------------
     def getStandardButtons(self):
@@ -387,6 +471,8 @@ class TaskMeshPanel:
         """Close: a running worker is killed first; the document keeps what it has."""
         if self.run is not None and self.run.running():
             self.cancel()
+        self.closed = True
+        self._close_standby()
         self.updates.clear()
         self._cleanup()
         if app_result.is_alive(self.result):
@@ -505,7 +591,14 @@ class TaskMeshPanel:
         self.show_message("")
         self.sources = (_shape_objects(self.objects) if self.objects
                         else _document_sources(self.doc))
-        self.workdir = tempfile.mkdtemp(prefix="shipmesh-")
+        standby, self.standby = self.standby, None
+        if standby is not None:
+            standby, self.workdir = standby.take()
+            if os.environ.get(WORKER_ENV, "").strip():  # the hook names another worker now
+                end_waiting(standby)
+                standby = None
+        else:
+            self.workdir = tempfile.mkdtemp(prefix="shipmesh-")
         input_path = os.path.join(self.workdir, "input.json")
         outdir = os.path.join(self.workdir, "out")
         warnings = []
@@ -518,6 +611,7 @@ class TaskMeshPanel:
         except (DictionaryError, OSError) as exc:
             for w in warnings:
                 self.log("warning: {}".format(w))
+            end_waiting(standby)
             self._fail("Cannot mesh: {}".format(exc))
             return False
         for w in warnings:
@@ -539,6 +633,7 @@ class TaskMeshPanel:
         try:
             self.options_used = self.options().validate()
         except OptionError as exc:  # the sizes: the maximum below the minimum
+            end_waiting(standby)
             self._fail("Cannot mesh: {}".format(exc))
             return False
         args = worker_command() + ["mesh", input_path, "-o", outdir, "--progress-format",
@@ -547,7 +642,8 @@ class TaskMeshPanel:
         self._set_running(True)
         self.form.l_stage.setText("Starting the mesher")
         self.run = WorkerRun(args, self._progress, self.log, self._done,
-                             self.form.sb_time_limit.value(), workdir=self.workdir)
+                             self.form.sb_time_limit.value(), workdir=self.workdir,
+                             standby=standby)
         return True
 
     def cancel(self):
@@ -613,6 +709,8 @@ class TaskMeshPanel:
         if self.workdir and os.path.isdir(self.workdir) and not self.is_running():
             shutil.rmtree(self.workdir, ignore_errors=True)
             self.workdir = None
+        if not self.closed and not self.is_running():  # for a re-mesh, once the result is
+            QtCore.QTimer.singleShot(STANDBY_DELAY_MS, self._prepare_standby)  # drawn
 
     # -- result ---------------------------------------------------------------------------------
     def _target(self):
