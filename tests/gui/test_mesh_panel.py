@@ -315,3 +315,28 @@ def test_the_worker_s_lines_within_a_stage_are_shown_together(sample_doc):
         assert len(panel.log_lines) == 20
     finally:
         close_panel(panel)
+
+
+def test_the_panel_meshes_in_the_worker_it_started_when_it_opened(new_doc, clean_env):
+    """task_mesh.Standby: the warm worker started with the panel runs the mesh on Mesh, and
+    none is left once the panel closes."""
+    from test_mesh_for_class import RUN_TIMEOUT
+
+    build_sample_document(new_doc, bays=1, girder_bays=1)
+    panel = open_panel_by_command()
+    try:
+        assert panel.standby is not None
+        waiting = panel.standby.process
+        assert wait_for(lambda: waiting.processId() > 0, 10)
+        pid = int(waiting.processId())
+        assert panel.start(), panel.message
+        assert panel.run.process is waiting and panel.run._process_id() == pid
+        assert panel.standby is None
+        assert wait_for(lambda: panel.outcome is not None, RUN_TIMEOUT)
+        assert panel.outcome == "ok", panel.message
+        assert process_gone(pid)
+        assert wait_for(lambda: panel.standby is not None, 5), "a new one for the next run"
+        again = int(panel.standby.process.processId())
+    finally:
+        close_panel(panel)
+    assert panel.standby is None and process_gone(again)
