@@ -451,7 +451,15 @@ class TaskMeshPanel:
         self._set_running(False)
         self.standby = None
         self.closed = False
+        self.form.destroyed.connect(lambda *args: self._form_gone())
         self._prepare_standby()
+
+    def _form_gone(self):
+        """The task dialog was closed without reject (Control.closeDialog): nothing of this
+        panel may run on, neither its progress timer nor a standby worker."""
+        self.closed = True
+        self.updates.clear()
+        self._close_standby()
 
     def _prepare_standby(self):
         """A warm worker for the next Mesh click (Standby), while the panel is open and idle."""

@@ -11,6 +11,7 @@ from freecad_shipmesh.gui.qt import QtWidgets
 from test_mesh_for_class import build_sample_document
 from test_mesh_for_class import close_panel
 from test_mesh_for_class import open_panel_by_command
+from test_view_provider import live_widgets
 
 COMBO_VIEW_WIDTH = 264  # FreeCAD's default
 
@@ -33,7 +34,7 @@ def test_mesh_panel_fits_the_default_combo_view(new_doc):
         form = panel.form
         right = dock.mapToGlobal(QtCore.QPoint(dock.width(), 0)).x()
         cut = []
-        for widget in form.findChildren(QtWidgets.QWidget):
+        for widget in live_widgets(form):
             if widget.isVisible() and widget.parent() is not None:
                 edge = widget.mapToGlobal(QtCore.QPoint(widget.width(), 0)).x()
                 if edge > right:

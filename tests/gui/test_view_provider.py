@@ -257,6 +257,21 @@ def test_import_dictionary_builds_the_objects(workbench):
             FreeCAD.closeDocument(doc.Name)
 
 
+def live_widgets(parent):
+    """parent's child widgets, without the stale wrappers PySide2 now and then hands back for
+    objects Qt has deleted ('Internal C++ object already deleted')."""
+    from freecad_shipmesh.gui.qt import QtWidgets
+
+    out = []
+    for widget in parent.findChildren(QtWidgets.QWidget):
+        try:
+            widget.objectName()
+        except RuntimeError:
+            continue
+        out.append(widget)
+    return out
+
+
 def _text(value):
     """A Qt property as str (prefEntry is a QByteArray)."""
     value = value.data() if hasattr(value, "data") else value
@@ -275,12 +290,15 @@ def test_preferences_page_is_registered(workbench):
         if dialog is None:
             QtCore.QTimer.singleShot(100, inspect)
             return
-        found["pages"] = [w.objectName() for w in dialog.findChildren(QtWidgets.QWidget)
-                          if w.objectName() == "ShipMeshPreferences"]
-        found["entries"] = sorted(
-            _text(w.property("prefEntry")) for w in dialog.findChildren(QtWidgets.QWidget)
-            if w.property("prefEntry") and _text(w.property("prefPath")) == "Mod/ShipMesh")
-        dialog.reject()
+        try:
+            widgets = live_widgets(dialog)
+            found["pages"] = [w.objectName() for w in widgets
+                              if w.objectName() == "ShipMeshPreferences"]
+            found["entries"] = sorted(
+                _text(w.property("prefEntry")) for w in widgets
+                if w.property("prefEntry") and _text(w.property("prefPath")) == "Mod/ShipMesh")
+        finally:  # whatever went wrong, the modal dialog must not stay open
+            dialog.reject()
 
     QtCore.QTimer.singleShot(300, inspect)
     FreeCADGui.runCommand("Std_DlgPreferences")
