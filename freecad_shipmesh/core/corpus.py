@@ -40,6 +40,7 @@ from .dictionary import ParametricOpening
 from .dictionary import Plate
 from .dictionary import Rod
 from .dictionary import frame_of
+from .dictionary import rotated_half_extents
 
 STRIPS_PER_WEB = 4  # strips a web is given as, as in the reference files
 DEFAULT_PLATES = 60  # plates of a model when the size is not given
@@ -634,14 +635,12 @@ class _Section:
         if width < 60.0 or height < 60.0:
             return None
         a, b, r = _shape(kind, self.rng)
-        c, s = abs(math.cos(math.radians(phi))), abs(math.sin(math.radians(phi)))
-        half_w = c * a / 2 + s * b / 2 + r
-        half_h = s * a / 2 + c * b / 2 + r
+        half_w, half_h = rotated_half_extents(phi, a, b, r)
         scale = self.rng.uniform(0.45, 0.95) * min(width / (2 * half_w), height / (2 * half_h))
         a, b, r = (round(a * scale, 1), round(b * scale, 1), round(r * scale, 1))
         if max(a, b) + 2 * r < 40.0 or (r and r < 10.0):
             return None
-        half_w, half_h = c * a / 2 + s * b / 2 + r, s * a / 2 + c * b / 2 + r
+        half_w, half_h = rotated_half_extents(phi, a, b, r)
         lo_u, hi_u = u0 + clear[0] + half_w, u1 - clear[1] - half_w
         lo_v, hi_v = v0 + clear[2] + half_h, v1 - clear[3] - half_h
         x = {0: lo_u, 1: hi_u}.get(near, self.rng.uniform(lo_u, hi_u))
@@ -836,9 +835,7 @@ def _clearance(d, plate, opening):
     along the frame's axes)."""
     frame = d.plate_frame(plate)
     uv = np.array([_local(frame, c) for c in d.corner_array(plate)])
-    c, s = abs(math.cos(math.radians(opening.phi))), abs(math.sin(math.radians(opening.phi)))
-    half_w = c * opening.a / 2 + s * opening.b / 2 + opening.r
-    half_h = s * opening.a / 2 + c * opening.b / 2 + opening.r
+    half_w, half_h = opening.half_extents()
     lo, hi = uv.min(axis=0), uv.max(axis=0)
     return float(min(opening.x - half_w - lo[0], hi[0] - opening.x - half_w,
                      opening.y - half_h - lo[1], hi[1] - opening.y - half_h))

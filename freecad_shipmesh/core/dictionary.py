@@ -131,6 +131,10 @@ class ParametricOpening:
         a, b, r = self.sides()
         return a * b + 2.0 * r * (a + b) + math.pi * r**2
 
+    def half_extents(self):
+        """(half width, half height) of the box round the outline in the plate frame."""
+        return rotated_half_extents(self.phi, self.a, self.b, self.r)
+
     def local_outline(self):
         """Exact outline in the plate frame (2D): list of (kind, [(x, y), ...]),
         counter-clockwise. Consecutive segments share their end points exactly (the same
@@ -180,6 +184,13 @@ class ParametricOpening:
                 Segment(kind, tuple(tuple(origin + u * ex + v * ey) for u, v in pts))
             )
         return out
+
+
+def rotated_half_extents(phi, a, b, r):
+    """(half width, half height) along the frame's axes of a rounded rectangle of straight
+    lengths a and b and corner radius r rotated by phi degrees (its bounding box's halves)."""
+    c, s = abs(math.cos(math.radians(phi))), abs(math.sin(math.radians(phi)))
+    return c * a / 2 + s * b / 2 + r, s * a / 2 + c * b / 2 + r
 
 
 @dataclasses.dataclass

@@ -13,14 +13,13 @@ the ligament between two openings, or an opening and the plate's edge, is about 
 the case where a free mesher lays irregular rings and a class expert draws a structured one.
 """
 
-import math
-
 import numpy as np
 
 from .dictionary import ElementDictionary
 from .dictionary import MeshHints
 from .dictionary import ParametricOpening
 from .dictionary import Plate
+from .dictionary import rotated_half_extents
 
 KINDS = ("circle", "slot", "upright slot", "rounded", "rectangle")
 ROTATIONS = (0.0, 30.0, 90.0, -90.0)
@@ -47,9 +46,7 @@ def fitted(kind, phi, x, y, width, height):
     """The ParametricOpening of `kind` rotated by phi centred at (x, y), scaled to fill
     width x height (its rotated bounding box)."""
     a, b, r = _shape(kind)
-    c, s = abs(math.cos(math.radians(phi))), abs(math.sin(math.radians(phi)))
-    half_w = c * a / 2 + s * b / 2 + r
-    half_h = s * a / 2 + c * b / 2 + r
+    half_w, half_h = rotated_half_extents(phi, a, b, r)
     scale = min(width / (2 * half_w), height / (2 * half_h))
     return ParametricOpening(x, y, phi, round(a * scale, 1), round(b * scale, 1),
                              round(r * scale, 1))

@@ -164,14 +164,19 @@ def _worker_process(arguments, workdir=None):
     return process
 
 
+def _pid_of(process):
+    """The process's id, None before it started (or after QProcess forgot it)."""
+    try:
+        pid = int(process.processId())
+    except (AttributeError, TypeError):
+        return None
+    return pid if pid > 0 else None
+
+
 def _kill_process_group(process, pid=None):
     """SIGKILL to the process group of `process` (setsid made it its own), then the process."""
-    if pid is None:
-        try:
-            pid = int(process.processId())
-        except (AttributeError, TypeError):
-            pid = None
-    if pid and pid > 0 and os.name == "posix":
+    pid = pid or _pid_of(process)
+    if pid and os.name == "posix":
         try:
             os.killpg(pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError, OSError):
@@ -183,27 +188,31 @@ class Standby:
     """A worker started ahead, while the user sets the options (pipeline.standby): it has
     imported FreeCAD, Part, numpy and the mesher's modules when Mesh is clicked, and takes the
     run's arguments on its stdin (the click to the coloured result 0.25-0.35 s shorter on
-    designer G1 here). Not with the test hook (WORKER_ENV): a stand-in worker does its own
-    thing."""
+    designer G1 here). Never with the test hook (WORKER_ENV), set before it starts or before
+    it is taken: a stand-in worker does its own thing."""
 
     def __init__(self):
         self.workdir = tempfile.mkdtemp(prefix="shipmesh-standby-")
         self.process = _worker_process(isolated_worker(python_executable(), resources.CLI)
                                        + [STANDBY_COMMAND], self.workdir)
 
+    @staticmethod
+    def _hooked():
+        return bool(os.environ.get(WORKER_ENV, "").strip())
+
     @classmethod
     def start(cls):
         """A Standby, or None where the test hook names the worker."""
-        if os.environ.get(WORKER_ENV, "").strip():
-            return None
-        return cls()
+        return None if cls._hooked() else cls()
 
     def take(self):
         """(the waiting process, its folder), handed over: the run's folder is the standby's
-        (the process is None if it is gone: the run starts afresh there)."""
+        (the process is None if it is gone, or the hook now names another worker: the run
+        starts afresh there)."""
         process, self.process = self.process, None
-        if process is not None and process.state() != QtCore.QProcess.Running:
-            process.kill()
+        if process is not None and (self._hooked()
+                                    or process.state() != QtCore.QProcess.Running):
+            end_waiting(process)
             process = None
         return process, self.workdir
 
@@ -288,12 +297,7 @@ class WorkerRun:
         _kill_process_group(self.process, self.pid or self._process_id())
 
     def _process_id(self):
-        try:
-            pid = int(self.process.processId())
-        except (AttributeError, TypeError):
-            return None
-        if pid > 0:
-            self.pid = pid
+        self.pid = _pid_of(self.process) or self.pid
         return self.pid
 
     def cancel(self, timed_out=False):
@@ -358,7 +362,7 @@ class PanelUpdates:
     latest; a new stage shows at once. (The label's repaint is the cost, not its layout: a
     fixed size policy saves nothing.)"""
 
-    def __init__(self, form, interval_ms=None):
+    def __init__(self, form):
         self.form = form
         self.lines = []
         self.value = None
@@ -366,7 +370,7 @@ class PanelUpdates:
         self.stage = None
         self.timer = QtCore.QTimer()
         self.timer.setSingleShot(True)
-        self.timer.setInterval(UPDATE_INTERVAL_MS if interval_ms is None else interval_ms)
+        self.timer.setInterval(UPDATE_INTERVAL_MS)
         self.timer.timeout.connect(self.flush)
 
     def log(self, line):
@@ -451,12 +455,12 @@ class TaskMeshPanel:
         self._set_running(False)
         self.standby = None
         self.closed = False
-        self.form.destroyed.connect(lambda *args: self._form_gone())
+        self.form.destroyed.connect(lambda *args: self._closing())
         self._prepare_standby()
 
-    def _form_gone(self):
-        """The task dialog was closed without reject (Control.closeDialog): nothing of this
-        panel may run on, neither its progress timer nor a standby worker."""
+    def _closing(self):
+        """The panel closes (reject, or Control.closeDialog destroying the form without it):
+        nothing of it may run on, neither its progress timer nor a standby worker."""
         self.closed = True
         self.updates.clear()
         self._close_standby()
@@ -479,9 +483,7 @@ class TaskMeshPanel:
         """Close: a running worker is killed first; the document keeps what it has."""
         if self.run is not None and self.run.running():
             self.cancel()
-        self.closed = True
-        self._close_standby()
-        self.updates.clear()
+        self._closing()
         self._cleanup()
         if app_result.is_alive(self.result):
             gui_defects.clear(self.result)  # the whole mesh again, nothing cut away
@@ -602,9 +604,6 @@ class TaskMeshPanel:
         standby, self.standby = self.standby, None
         if standby is not None:
             standby, self.workdir = standby.take()
-            if os.environ.get(WORKER_ENV, "").strip():  # the hook names another worker now
-                end_waiting(standby)
-                standby = None
         else:
             self.workdir = tempfile.mkdtemp(prefix="shipmesh-")
         input_path = os.path.join(self.workdir, "input.json")

@@ -43,17 +43,8 @@ def _boundary_loops(mesh, plate_index):
     edges = np.sort(np.vstack(edges), axis=1)
     unique, count = np.unique(edges, axis=0, return_counts=True)
     free = unique[count == 1]
-    parent = {int(n): int(n) for n in free.ravel()}
-
-    def root(n):
-        while parent[n] != n:
-            parent[n] = parent[parent[n]]
-            n = parent[n]
-        return n
-
-    for a, b in free:
-        parent[root(int(a))] = root(int(b))
-    return len({root(n) for n in parent})
+    labels = quality._labels(len(mesh.nodes), free[:, 0], free[:, 1])
+    return len(np.unique(labels[np.unique(free)]))
 
 
 def test_every_opening_is_cut_and_the_area_is_exact(meshed):

@@ -159,6 +159,21 @@ def pixel(image, view, point):
     return (rgb >> 16) & 255, (rgb >> 8) & 255, rgb & 255
 
 
+def live_widgets(parent):
+    """parent's child widgets, without the stale wrappers PySide2 now and then hands back for
+    objects Qt has deleted ('Internal C++ object already deleted')."""
+    from freecad_shipmesh.gui.qt import QtWidgets
+
+    out = []
+    for widget in parent.findChildren(QtWidgets.QWidget):
+        try:
+            widget.objectName()
+        except RuntimeError:
+            continue
+        out.append(widget)
+    return out
+
+
 def image_stats(path, step=5):
     """(distinct colours, share of non-white pixels) of a sample of the image's pixels."""
     from freecad_shipmesh.gui.qt import QtGui

@@ -4,6 +4,7 @@ view scrolls to the defect table."""
 
 import FreeCADGui
 
+from conftest import live_widgets
 from conftest import process_events
 from conftest import window_screenshot
 from freecad_shipmesh.gui.qt import QtCore
@@ -11,7 +12,6 @@ from freecad_shipmesh.gui.qt import QtWidgets
 from test_mesh_for_class import build_sample_document
 from test_mesh_for_class import close_panel
 from test_mesh_for_class import open_panel_by_command
-from test_view_provider import live_widgets
 
 COMBO_VIEW_WIDTH = 264  # FreeCAD's default
 

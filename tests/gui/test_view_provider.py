@@ -12,6 +12,7 @@ import FreeCAD
 import FreeCADGui
 
 from conftest import assert_not_blank
+from conftest import live_widgets
 from conftest import process_events
 from conftest import screenshot
 from conftest import synthetic_run
@@ -255,21 +256,6 @@ def test_import_dictionary_builds_the_objects(workbench):
     finally:
         if doc is not None:
             FreeCAD.closeDocument(doc.Name)
-
-
-def live_widgets(parent):
-    """parent's child widgets, without the stale wrappers PySide2 now and then hands back for
-    objects Qt has deleted ('Internal C++ object already deleted')."""
-    from freecad_shipmesh.gui.qt import QtWidgets
-
-    out = []
-    for widget in parent.findChildren(QtWidgets.QWidget):
-        try:
-            widget.objectName()
-        except RuntimeError:
-            continue
-        out.append(widget)
-    return out
 
 
 def _text(value):
