@@ -1,5 +1,6 @@
 """Corpus models through the pipeline, one row per seed: what the model holds, the mesh's
-figures and which corpus invariant it fails (core.corpus.failed_invariants: every check
+figures (floor: the element density the class rules force, report.json density_floor) and which
+corpus invariant it fails (core.corpus.failed_invariants: every check
 passing, element_density <= 1.0, lambda >= 95). Asserts nothing; prints the table.
 
     /usr/bin/python3 benchmarks/corpus_table.py               # the CI seeds of
@@ -28,9 +29,9 @@ def ci_module():
     return module
 
 
-HEADER = ("{:>5} {:>6} {:>6} {:>11} {:>7} {:>6} {:>5} {:>5} {:>6} {:>6} {:>7} {:>6} {:>6}  {}"
+HEADER = ("{:>5} {:>6} {:>6} {:>11} {:>7} {:>6} {:>5} {:>5} {:>6} {:>6} {:>7} {:>6} {:>6} {:>6}  {}"
           .format("seed", "plates", "webs", "heights", "elems", "eta", "xi", "tau", "lambda",
-                  "SICN", "density", "min", "wall s", "fails"))
+                  "SICN", "density", "floor", "min", "wall s", "fails"))
 
 
 def row(seed, d, report, density, wall, failed):
@@ -38,11 +39,13 @@ def row(seed, d, report, density, wall, failed):
     if report is None:
         return "{:>5} {:>6} {:>6} {:>11} {}".format(seed, len(d.plates), info[0], info[1],
                                                     "; ".join(failed))
+    floor = report.get("density_floor")
     return ("{:>5} {:>6} {:>6} {:>11} {:>7} {:>6.3f} {:>5.1f} {:>5.1f} {:>6.1f} {:>6.3f} "
-            "{:>7} {:>6.1f} {:>6.1f}  {}".format(
+            "{:>7} {:>6} {:>6.1f} {:>6.1f}  {}".format(
                 seed, len(d.plates), info[0], info[1], report["elements"],
                 report["eta_bar"] or 0, report["xi"], report["tau"], report["lambda"],
                 report["sicn"] or 0, "-" if density is None else "{:.2f}".format(density),
+                "-" if floor is None else "{:.2f}".format(floor),
                 report["refinement"]["min_size"], wall, "; ".join(failed) or "-"))
 
 

@@ -175,7 +175,8 @@ def mesh_dictionary(dictionary, options, progress=None, outdir=None, formats_out
         timings["mesh"] += time.perf_counter() - t
     t = time.perf_counter()
     summary = quality.summary(mesh, elements, options)
-    summary.update(sizing.element_density(summary, refined.min_size))
+    summary.update(sizing.element_density(summary, refined.min_size,
+                                          info.pop("element_floors", None)))
     checks = quality.check_conformity(mesh, dictionary.response_points, refined.tolerance,
                                       elements)
     timings["quality"] += time.perf_counter() - t

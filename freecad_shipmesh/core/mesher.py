@@ -574,6 +574,18 @@ def set_zone_field(boxes, coarse):
     field.setAsBackgroundMesh(tags[0])
 
 
+def element_floors(model, candidates, coarse):
+    """{plate: the fewest elements the rules allow its faces} (sizing.element_floor; a face of
+    4 sides, a mapped candidate, by its side lengths, any other by its area)."""
+    floors = collections.Counter()
+    for s in (int(s) for s in model.surfaces):
+        face = candidates.get(s)
+        lengths = None if face is None else sizing.side_lengths(model.length, face[1])
+        floors[str(model.surface_plate[s])] += sizing.element_floor(model.area[s], lengths,
+                                                                    coarse)
+    return {plate: round(n, 1) for plate, n in floors.items()}
+
+
 def face_rule_counts(model):
     """{rule: faces} over the model, and {plate: {rule: faces}} for the plates with any face
     not mapped: what the report shows of how each face was meshed."""
@@ -1171,6 +1183,7 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)
     seg.update((c, n) for c, (n, _) in band.items())
     info["curve_sizes"] = sizes.counts()
+    info["element_floors"] = element_floors(model, candidates, coarse)
     balance_rings(model, mapped, seg)
     flips = 0
     if recombination is not None:

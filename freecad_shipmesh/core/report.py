@@ -584,7 +584,8 @@ def _more_table(summary):
             ("triangles", "{:,.0f}"), ("min_sicn", "{:.3f}"), ("conforming_area", "{:.2f} %"),
             ("non_conforming", "{:,.0f}"), ("degenerate", "{:,.0f}"),
             ("defect_clusters", "{:,.0f}"), ("min_angle", "{:.1f}"), ("max_angle", "{:.1f}"),
-            ("min_edge_ratio", "{:.3f}"), ("element_density", "{:.2f}")]
+            ("min_edge_ratio", "{:.3f}"), ("element_density", "{:.2f}"),
+            ("density_floor", "{:.2f}")]
     rows = [(k, _fmt(summary.get(k), f)) for k, f in spec]
     if summary.get("density_warning"):
         rows.append(("density warning", _e(summary["density_warning"])))

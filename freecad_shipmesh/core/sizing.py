@@ -155,24 +155,58 @@ def narrow_faces(sizes, length, candidates, loose=(), spans=None):
     return lowered
 
 
+CLASS_ASPECT = 3.0  # the class limit on a quad's longest / shortest edge (DOMAIN.md)
+
+
+def element_floor(area, side_lengths, coarse, max_aspect=CLASS_ASPECT):
+    """The fewest elements this model and the class rules allow a face: none larger than the
+    coarse size and, on a face of 4 sides (`side_lengths` in loop order; None for any other
+    face), none longer than `max_aspect` times its spacing across. A 20 mm web strip 3 m long
+    takes 50 elements of 60 mm however coarse the model: the part of a mesh's density that no
+    mesher can remove while the web keeps its 4 elements over its height."""
+    bound = area / coarse ** 2
+    if side_lengths is None:
+        return bound
+    a = 0.5 * (side_lengths[0] + side_lengths[2])
+    b = 0.5 * (side_lengths[1] + side_lengths[3])
+    if a <= 0.0 or b <= 0.0:
+        return bound
+    best = float("inf")
+    for along, across in ((a, b), (b, a)):
+        n_across = max(1, int(np.ceil(across / coarse - 1e-9)))
+        n_along = max(1, int(np.ceil(along / coarse - 1e-9)),
+                      int(np.ceil(along * n_across / (max_aspect * across) - 1e-9)))
+        n_across = max(n_across, int(np.ceil(across * n_along / (max_aspect * along) - 1e-9)))
+        best = min(best, n_along * n_across)
+    return max(bound, float(best))
+
+
 DENSITY_LIMIT = 1.0  # element_density above which the report warns: more elements than the
 # minimum size asks for over the whole meshed area
-DENSITY_PLATES = 8  # plates the warning names, densest share of the excess first
+DENSITY_PLATES = 8  # plates the warning names, most elements beyond their budget first
 
 
-def element_density(summary, min_size):
-    """{element_density, density_plates, density_warning}: elements x min_size^2 / meshed area
-    (1.0: every element of the minimum size), and, above DENSITY_LIMIT, the plates that drive it
-    (the most elements beyond their own area's share) and a one-line warning naming them."""
+def element_density(summary, min_size, floors=None):
+    """{element_density, density_floor, density_plates, density_warning}: elements x
+    min_size^2 / meshed area (1.0: every element of the minimum size); the same of the fewest
+    elements the rules allow (`floors`, {plate: element_floor summed over its faces}: above 1.0
+    where small webs force fine elements, so the limit cannot be met there); and, above
+    DENSITY_LIMIT, the plates that drive it and a one-line warning naming them. A plate's budget
+    is its area's share at the minimum size or its floor, whichever is more: the plates named
+    are those meshed finer than the rules make them, not the small webs that must be fine."""
     area = float(summary.get("area") or 0.0)
     elements = int(summary.get("elements") or 0)
     if area <= 0.0 or not min_size:
-        return {"element_density": None, "density_plates": [], "density_warning": None}
+        return {"element_density": None, "density_floor": None, "density_plates": [],
+                "density_warning": None}
+    floors = {str(pid): float(n) for pid, n in (floors or {}).items()}
     density = elements * min_size ** 2 / area
+    floor = (sum(floors.values()) * min_size ** 2 / area) if floors else None
     plates = []
     for pid, entry in (summary.get("plates") or {}).items():
         if entry.get("area") and entry.get("elements"):
-            excess = entry["elements"] - entry["area"] / min_size ** 2
+            budget = max(entry["area"] / min_size ** 2, floors.get(str(pid), 0.0))
+            excess = entry["elements"] - budget
             plates.append((excess, pid, entry["elements"] * min_size ** 2 / entry["area"]))
     plates.sort(key=lambda p: (-p[0], str(p[1])))
     driving = [{"plate": pid, "density": round(d, 3), "excess_elements": int(round(excess))}
@@ -180,10 +214,13 @@ def element_density(summary, min_size):
     warning = None
     if density > DENSITY_LIMIT:
         warning = ("element density {:.2f} > {:g}: {:,} elements where the minimum size ({:g} "
-                   "mm) asks {:,} at most; densest plates: {}".format(
+                   "mm) asks {:,} at most{}; most beyond their budget: {}".format(
                        density, DENSITY_LIMIT, elements, min_size,
-                       int(area / min_size ** 2), ", ".join(
-                           "{} ({:.1f})".format(p["plate"], p["density"]) for p in driving)
-                       or "none above the limit alone"))
-    return {"element_density": round(density, 4), "density_plates": driving,
-            "density_warning": warning}
+                       int(area / min_size ** 2),
+                       "" if floor is None else " (the class rules force {:.2f} here)".format(
+                           floor),
+                       ", ".join("{} ({:.1f})".format(p["plate"], p["density"])
+                                 for p in driving) or "none above the limit alone"))
+    return {"element_density": round(density, 4),
+            "density_floor": None if floor is None else round(floor, 4),
+            "density_plates": driving, "density_warning": warning}

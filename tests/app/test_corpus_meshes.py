@@ -82,4 +82,6 @@ def test_a_corpus_model_meshes_with_every_check_passing(seed, tmp_path):
     assert report["lambda"] >= floor, "seed {}: lambda {:.1f} < {:.1f}".format(
         seed, report["lambda"], floor)
     assert corpus.element_density(report, mesh) <= ceiling
+    # the floor is what the rules force: a mesh passing every check lies above it
+    assert 0.0 < report["density_floor"] <= report["element_density"]
 

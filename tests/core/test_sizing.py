@@ -101,3 +101,31 @@ def test_a_face_within_the_neighbourhood_follows_the_fine_spacing():
     seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
     assert reasons == {1: "chain"} and set(active) == {2, 3, 4}
     assert seg[11] == seg[6] == 69 and model.length[11] / seg[11] < sizes.floor(11)
+
+
+def test_a_narrow_strip_cannot_take_fewer_elements_than_its_aspect_allows():
+    """A 20 mm web strip 3 m long: one element across, none longer than 3 x 20 mm along: 50
+    elements however coarse the model (its area alone would ask 1)."""
+    assert sizing.element_floor(20.0 * 3000.0, [3000.0, 20.0, 3000.0, 20.0], 300.0) == 50
+    assert sizing.element_floor(20.0 * 3000.0, [20.0, 3000.0, 20.0, 3000.0], 300.0) == 50
+
+
+def test_a_wide_panel_and_a_face_of_other_shape_take_their_area_at_the_coarse_size():
+    assert sizing.element_floor(1.0e6, [1000.0, 1000.0, 1000.0, 1000.0], 250.0) == 16
+    assert sizing.element_floor(1.0e6, None, 250.0) == 16
+    # 1100 mm at 250 mm: 5 elements each way at least, though the area alone asks 19.4
+    assert sizing.element_floor(1100.0 ** 2, [1100.0] * 4, 250.0) == 25
+
+
+def test_the_density_warning_names_the_plates_beyond_their_floor_not_the_small_webs():
+    """Plate 1 is a small web at its floor (400 elements where its area asks 100), plate 2 a
+    deck meshed at twice its share: the warning names the deck and says what the rules force."""
+    summary = {"area": 2.0e6, "elements": 400 + 200,
+               "plates": {"1": {"area": 1.0e6, "elements": 400},
+                          "2": {"area": 1.0e6, "elements": 200}}}
+    out = sizing.element_density(summary, 100.0, {"1": 400.0, "2": 100.0})
+    assert out["element_density"] == 3.0
+    assert out["density_floor"] == 2.5
+    assert [p["plate"] for p in out["density_plates"]] == ["2"]
+    assert "the class rules force 2.50 here" in out["density_warning"]
+    assert sizing.element_density(summary, 100.0)["density_floor"] is None
