@@ -430,12 +430,20 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
 
     near = sizing.NEIGHBOURHOOD * getattr(target, "coarse", max(size.values(), default=1.0))
 
-    def raise_(c, across=None):
+    def raise_(c, across=None, forced=None):
         """One more segment on c, unless that takes it under its floor (counted as the
         initial counts are: the length over the floor, rounded) and the face asking it is
-        wider than the neighbourhood (`across`: its width between the two sides)."""
+        wider than the neighbourhood (`across`: its width between the two sides). A short
+        curve of no other mapped face (sizing.SHORT_CURVE floors or less: a narrow face's end
+        beside a free face) may go under its floor down to the finest spacing its face's
+        opposite side holds already (`forced`), but not to more than GRADING times it (the
+        grid's rows would vary more than that from end to end): the raise then reaches no other
+        face's counts."""
         if seg[c] + 1 > max(1, round(length[c] / floor[c])) and (
-                across is None or across >= near):
+                across is None or across >= near) and not (
+                forced is not None and length[c] < sizing.SHORT_CURVE * floor[c]
+                and owners[c] == 1
+                and forced * (1.0 - 1e-9) <= length[c] / (seg[c] + 1) <= sizing.GRADING * forced):
             return False
         seg[c] += 1
         return True
@@ -443,6 +451,8 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
     for _ in range(6):
         seg = dict(start)
         broken = {}
+        owners = collections.Counter(c for _, sides in active.values() for side in sides
+                                     for c in set(side))
         for _ in range(400):
             changed = False
             for s, (_, sides) in active.items():
@@ -452,11 +462,11 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
                     na = sum(seg[c] for c in sides[a])
                     nb = sum(seg[c] for c in sides[b])
                     if na != nb:
-                        small = sides[a] if na < nb else sides[b]
+                        small, big = (sides[a], sides[b]) if na < nb else (sides[b], sides[a])
                         c = max(small, key=lambda c: length[c] / seg[c])
                         across = 0.5 * sum(length[x] for j in (a + 1, (a + 3) % 4)
                                            for x in sides[j])
-                        if not raise_(c, across):
+                        if not raise_(c, across, min(length[x] / seg[x] for x in big)):
                             broken[s] = "chain"
                             break
                         changed = True

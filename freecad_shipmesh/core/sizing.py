@@ -18,7 +18,9 @@ The counts of mapped faces then satisfy these sizes, not one another: a mapped f
 neighbour's spacing across to its opposite side only down to the opposite curve's target over
 GRADING. Where it would have to go finer, the chain of mapped faces breaks there (rule
 ``chain``): that face is meshed free and grades from the fine side to its own size. So a small
-face refines its own neighbourhood only.
+face refines its own neighbourhood only. A short curve (SHORT_CURVE floors) that no other mapped
+face shares may go as fine as its face's opposite side already is: a strip whose one end a
+junction splits stays mapped, its other end taking the split's spacing.
 
 The face rules (FACE_RULES) say how each face was meshed; the mesher records one per surface.
 """
@@ -35,6 +37,9 @@ NEIGHBOURHOOD = 1.0  # of the coarse size: a mapped face narrower than this betw
 # sides a chain equalises (a flange half beside a 20 mm web strip) lies in the fine feature's
 # neighbourhood and follows its spacing whatever its floor; the chain breaks at the first
 # wider face
+SHORT_CURVE = 2.0  # of its floor: a curve this short holds one segment at its floor (a
+# narrow face's end); where the face's opposite side is split finer (a junction's pieces), it may
+# take the same spacing, so the face stays mapped instead of breaking its chain
 SLIVER_WIDTH = 0.05  # of the minimum size: a face narrower than this is a geometric artefact
 # (a near miss the fuse left, a junction's end piece), not structure: meshed free rather than
 # refining its length at MAX_ASPECT times its width. A 20 mm web strip is structure even where

@@ -129,3 +129,41 @@ def test_the_density_warning_names_the_plates_beyond_their_floor_not_the_small_w
     assert [p["plate"] for p in out["density_plates"]] == ["2"]
     assert "the class rules force 2.50 here" in out["density_warning"]
     assert sizing.element_density(summary, 100.0)["density_floor"] is None
+
+
+def strip_with_a_split_end(shared_with_a_mapped_face=False):
+    """A 169 x 1194 mm web strip (face 1) between a free face (beyond curve 2, its end at a
+    crossing) and the web's end, which a junction splits into 87.5 + 81.5 mm (curves 4a, 4b):
+    its ends need 2 segments one side and hold 1 at their floor (155.6 mm) the other. With
+    `shared_with_a_mapped_face`, curve 2 is also the end of a second strip (face 2)."""
+    length = {1: 1194.0, 2: 169.0, 3: 1194.0, 41: 87.5, 42: 81.5,
+              5: 1194.0, 6: 169.0, 7: 1194.0}
+    model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
+    candidates = {1: ([1, 2, 3, 4], [[1], [2], [3], [41, 42]])}
+    if shared_with_a_mapped_face:
+        candidates[2] = ([5, 6, 7, 8], [[5], [6], [7], [2]])
+    sizes = sizing.curve_sizes(model.curves, {c: True for c in length}, None, 155.625,
+                               233.4375)
+    return model, candidates, sizes
+
+
+def test_a_strip_whose_end_a_junction_splits_stays_mapped_with_two_rows():
+    """Corpus seed 4's web 5: the strip's single end takes the split end's 2 segments (84.5 mm,
+    under its floor but no finer than the 81.5 mm piece opposite, nor 1.5 times coarser), since
+    no other mapped face shares it; broken into a free strip before (4 of web 5's faces; 154 of
+    the 21 CI seeds' 334 chain breaks were such ends)."""
+    model, candidates, sizes = strip_with_a_split_end()
+    reasons = {}
+    seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
+    assert reasons == {} and set(active) == {1}
+    assert seg[2] == seg[41] + seg[42] == 2
+
+
+def test_a_short_end_another_mapped_face_shares_still_breaks_the_chain():
+    """Shared with a second strip, the raise would reach that strip's other end and beyond: the
+    floor holds and the split strip breaks as before."""
+    model, candidates, sizes = strip_with_a_split_end(shared_with_a_mapped_face=True)
+    reasons = {}
+    seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
+    assert reasons == {1: "chain"} and set(active) == {2}
+    assert seg[2] == seg[6] == 1
