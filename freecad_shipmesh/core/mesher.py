@@ -434,18 +434,36 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
         """One more segment on c, unless that takes it under its floor (counted as the
         initial counts are: the length over the floor, rounded) and the face asking it is
         wider than the neighbourhood (`across`: its width between the two sides). A short
-        curve of no other mapped face (sizing.SHORT_CURVE floors or less: a narrow face's end
-        beside a free face) may go under its floor down to the finest spacing its face's
-        opposite side holds already (`forced`), but not to more than GRADING times it (the
-        grid's rows would vary more than that from end to end): the raise then reaches no other
-        face's counts."""
+        curve (sizing.SHORT_CURVE floors or less: a narrow face's end) may go under its floor
+        down to the finest spacing its face's opposite side holds already (`forced`), but not
+        to more than GRADING times it (the grid's rows would vary more than that from end to
+        end), where no other mapped face has it on a side (the raise reaches no other face's
+        counts) or every one that has is a narrow band that can follow (band_follows)."""
         if seg[c] + 1 > max(1, round(length[c] / floor[c])) and (
                 across is None or across >= near) and not (
                 forced is not None and length[c] < sizing.SHORT_CURVE * floor[c]
-                and owners[c] == 1
+                and (owners[c] == 1 or band_follows(c))
                 and forced * (1.0 - 1e-9) <= length[c] / (seg[c] + 1) <= sizing.GRADING * forced):
             return False
         seg[c] += 1
+        return True
+
+    def short(x):
+        return length[x] < sizing.SHORT_CURVE * floor[x]
+
+    def band_follows(c):
+        """Every mapped face with c on a side is narrow that way (that side and the opposite
+        one of short curves only) and keeps its aspect with c's new spacing across: the raise
+        then carries one more row along a band of strips, never across a panel."""
+        spacing = length[c] / (seg[c] + 1)
+        for f, k in sides_of[c]:
+            sides = active[f][1]
+            if not all(short(x) for j in (k, (k + 2) % 4) for x in sides[j]):
+                return False
+            others = [x for j in ((k + 1) % 4, (k + 3) % 4) for x in sides[j]]
+            along = sum(length[x] for x in others) / max(1, sum(seg[x] for x in others))
+            if along > MAX_ASPECT * spacing:
+                return False
         return True
 
     for _ in range(6):
@@ -453,6 +471,11 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
         broken = {}
         owners = collections.Counter(c for _, sides in active.values() for side in sides
                                      for c in set(side))
+        sides_of = collections.defaultdict(list)
+        for f, (_, sides) in active.items():
+            for k, side in enumerate(sides):
+                for x in side:
+                    sides_of[x].append((f, k))
         for _ in range(400):
             changed = False
             for s, (_, sides) in active.items():

@@ -131,17 +131,18 @@ def test_the_density_warning_names_the_plates_beyond_their_floor_not_the_small_w
     assert sizing.element_density(summary, 100.0)["density_floor"] is None
 
 
-def strip_with_a_split_end(shared_with_a_mapped_face=False):
-    """A 169 x 1194 mm web strip (face 1) between a free face (beyond curve 2, its end at a
-    crossing) and the web's end, which a junction splits into 87.5 + 81.5 mm (curves 4a, 4b):
-    its ends need 2 segments one side and hold 1 at their floor (155.6 mm) the other. With
-    `shared_with_a_mapped_face`, curve 2 is also the end of a second strip (face 2)."""
+def strip_with_a_split_end(beyond=None):
+    """A 169 x 1194 mm web strip (face 1) whose end at x = 0 a junction splits into 87.5 +
+    81.5 mm (curves 41, 42) and whose other end (curve 2) is the end of `beyond` (None: a free
+    face; "strip": a second 169 mm strip, curves 5-7; "panel": a 1194 x 1000 panel whose
+    side holds curve 2 and an 831 mm curve 9). The ends need 2 segments one side and hold 1
+    at their floor (155.6 mm) the other."""
     length = {1: 1194.0, 2: 169.0, 3: 1194.0, 41: 87.5, 42: 81.5,
-              5: 1194.0, 6: 169.0, 7: 1194.0}
+              5: 1194.0, 6: 169.0 if beyond == "strip" else 1000.0, 7: 1194.0, 9: 831.0}
     model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
     candidates = {1: ([1, 2, 3, 4], [[1], [2], [3], [41, 42]])}
-    if shared_with_a_mapped_face:
-        candidates[2] = ([5, 6, 7, 8], [[5], [6], [7], [2]])
+    if beyond is not None:
+        candidates[2] = ([5, 6, 7, 8], [[5], [6], [7], [2] if beyond == "strip" else [2, 9]])
     sizes = sizing.curve_sizes(model.curves, {c: True for c in length}, None, 155.625,
                                233.4375)
     return model, candidates, sizes
@@ -159,11 +160,21 @@ def test_a_strip_whose_end_a_junction_splits_stays_mapped_with_two_rows():
     assert seg[2] == seg[41] + seg[42] == 2
 
 
-def test_a_short_end_another_mapped_face_shares_still_breaks_the_chain():
-    """Shared with a second strip, the raise would reach that strip's other end and beyond: the
-    floor holds and the split strip breaks as before."""
-    model, candidates, sizes = strip_with_a_split_end(shared_with_a_mapped_face=True)
+def test_the_two_rows_run_on_along_a_band_of_strips():
+    """The end is shared with a second strip of the same height: both take 2 rows."""
+    model, candidates, sizes = strip_with_a_split_end("strip")
+    reasons = {}
+    seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
+    assert reasons == {} and set(active) == {1, 2}
+    assert seg[2] == seg[6] == 2
+
+
+def test_a_short_end_shared_with_a_wider_face_still_breaks_the_chain():
+    """Shared with a panel (curve 2 is a piece of its 1000 mm side), the raise would give the
+    panel a row more and carry it on across the model: the floor holds and the split strip
+    breaks as before."""
+    model, candidates, sizes = strip_with_a_split_end("panel")
     reasons = {}
     seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
     assert reasons == {1: "chain"} and set(active) == {2}
-    assert seg[2] == seg[6] == 1
+    assert seg[2] == 1
