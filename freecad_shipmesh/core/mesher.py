@@ -430,6 +430,9 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
 
     near = sizing.NEIGHBOURHOOD * getattr(target, "coarse", max(size.values(), default=1.0))
 
+    def short(x):
+        return length[x] < sizing.SHORT_CURVE * floor[x]
+
     def raise_(c, across=None, forced=None):
         """One more segment on c, unless that takes it under its floor (counted as the
         initial counts are: the length over the floor, rounded) and the face asking it is
@@ -441,15 +444,11 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
         counts) or every one that has is a narrow band that can follow (band_follows)."""
         if seg[c] + 1 > max(1, round(length[c] / floor[c])) and (
                 across is None or across >= near) and not (
-                forced is not None and length[c] < sizing.SHORT_CURVE * floor[c]
-                and (owners[c] == 1 or band_follows(c))
+                forced is not None and short(c) and (owners[c] == 1 or band_follows(c))
                 and forced * (1.0 - 1e-9) <= length[c] / (seg[c] + 1) <= sizing.GRADING * forced):
             return False
         seg[c] += 1
         return True
-
-    def short(x):
-        return length[x] < sizing.SHORT_CURVE * floor[x]
 
     def band_follows(c):
         """Every mapped face with c on a side is narrow that way (that side and the opposite

@@ -19,8 +19,9 @@ neighbour's spacing across to its opposite side only down to the opposite curve'
 GRADING. Where it would have to go finer, the chain of mapped faces breaks there (rule
 ``chain``): that face is meshed free and grades from the fine side to its own size. So a small
 face refines its own neighbourhood only. A short curve (SHORT_CURVE floors) that no other mapped
-face shares may go as fine as its face's opposite side already is: a strip whose one end a
-junction splits stays mapped, its other end taking the split's spacing.
+face shares, or only narrow strips that can follow, may go as fine as its face's opposite side
+already is: a strip whose one end a junction splits stays mapped, its other end taking the
+split's spacing.
 
 The face rules (FACE_RULES) say how each face was meshed; the mesher records one per surface.
 """
