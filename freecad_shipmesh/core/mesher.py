@@ -1215,7 +1215,9 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
                                  None if options.align_nodes else MAX_SKEW, loose, reasons)
     seg.update((c, n) for c, (n, _) in band.items())
     info["curve_sizes"] = sizes.counts()
-    info["element_floors"] = element_floors(model, candidates, coarse)
+    # at the model's own sizes, as the density's minimum size is: a refinement factor below 1
+    # refines beyond what the rules force
+    info["element_floors"] = element_floors(model, candidates, refined.max_size)
     balance_rings(model, mapped, seg)
     flips = 0
     if recombination is not None:

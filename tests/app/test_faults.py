@@ -336,9 +336,10 @@ def test_a_signal_stops_the_run_in_one_line_with_its_children(model, tmp_path, s
     assert leftovers(tmp_path, out) == []
 
 
-SLOW_SEQUENCE = "0.5,0.45,0.4,0.35,0.3,0.25,0.2"  # seven more meshings, the last at 25 x the
-# elements: the run outlasts 1.5 s on any machine here (with 0.5,0.4,0.3,0.25 it once ended
-# in time, exit 0)
+SLOW_SEQUENCE = ",".join(["0.5", "0.45", "0.4", "0.35", "0.3", "0.25"] + ["0.2"] * 30)  # 36 more
+# meshings, the last 30 at 25 x the elements: the run outlasts 1.5 s on any machine here
+# (with 0.5,0.4,0.3,0.25 it once ended in time, exit 0, and with the seven down to 0.2 once
+# too, in 1.38 s on a quiet machine)
 
 
 @pytest.mark.parametrize("limit", ["0.2", "1.5"])

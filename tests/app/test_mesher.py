@@ -328,6 +328,8 @@ def test_refinement_sequence_keeps_the_most_regular_mesh_of_fewest_nodes(small_s
     assert kept["nodes"] == min(e["nodes"] for e in rivals)
     assert len(result.nodes) == kept["nodes"]
     assert_conforming(result, dictionary, refined)
+    # the floor is counted at the model's own sizes, whichever factor was kept
+    assert info["element_floors"] == mesh(refined)[1]["element_floors"]
 
 
 def test_g1_meets_the_quality_floor():
