@@ -444,7 +444,7 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
         counts) or every one that has is a narrow band that can follow (band_follows)."""
         if seg[c] + 1 > max(1, round(length[c] / floor[c])) and (
                 across is None or across >= near) and not (
-                forced is not None and short(c) and (owners[c] == 1 or band_follows(c))
+                forced is not None and short(c) and (len(sides_of[c]) == 1 or band_follows(c))
                 and forced * (1.0 - 1e-9) <= length[c] / (seg[c] + 1) <= sizing.GRADING * forced):
             return False
         seg[c] += 1
@@ -468,9 +468,7 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
     for _ in range(6):
         seg = dict(start)
         broken = {}
-        owners = collections.Counter(c for _, sides in active.values() for side in sides
-                                     for c in set(side))
-        sides_of = collections.defaultdict(list)
+        sides_of = collections.defaultdict(list)  # curve -> (face, side) of the mapped faces
         for f, (_, sides) in active.items():
             for k, side in enumerate(sides):
                 for x in side:
