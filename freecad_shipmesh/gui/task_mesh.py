@@ -22,6 +22,7 @@ import signal
 import sys
 import tempfile
 import time
+import weakref
 
 import FreeCAD
 import FreeCADGui
@@ -457,7 +458,11 @@ class TaskMeshPanel:
         self._set_running(False)
         self.standby = None
         self.closed = False
-        self.form.destroyed.connect(lambda *args: self._closing())
+        # through a weak reference: a lambda holding the panel would keep the closed form's
+        # wrapper alive in a cycle, and PySide2 then hands that QWidget wrapper to whatever new
+        # widget takes its address (a new panel's spin box: "no attribute 'setRange'")
+        panel = weakref.ref(self)
+        self.form.destroyed.connect(lambda *args: panel() is not None and panel()._closing())
         self._prepare_standby()
 
     def _closing(self):
