@@ -317,6 +317,21 @@ def test_the_worker_s_lines_within_a_stage_are_shown_together(sample_doc):
         close_panel(panel)
 
 
+def test_the_panel_is_a_native_window_of_its_own(sample_doc):
+    """Its repaints (progress, stage, log) flush in its own window, not through the main
+    window's composition with the 3D view (0.70-0.83 CPU s of the GUI during designer G1's run
+    against 0.14-0.18 s, measured under Xvfb)."""
+    from freecad_shipmesh.gui.qt import QtCore
+
+    panel = open_panel_by_command()
+    try:
+        assert panel.form.testAttribute(QtCore.Qt.WA_NativeWindow)
+        assert panel.form.windowHandle() is not None and panel.form.internalWinId()
+        assert panel.form.isVisible()
+    finally:
+        close_panel(panel)
+
+
 def test_the_panel_meshes_in_the_worker_it_started_when_it_opened(new_doc, clean_env):
     """task_mesh.Standby: the warm worker started with the panel runs the mesh on Mesh, and
     none is left once the panel closes."""
