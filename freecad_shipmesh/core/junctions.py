@@ -8,6 +8,11 @@ structure (the strips of one web are one plate, split for meshing), so a strip c
 another web's strip line is moved onto it, along its web's end: the web's outline and every
 real plate, rod and response point stay where they were. An idealisation an expert makes by
 hand; reported as a repair, and off with `snap_strip_corners = 0`.
+
+The same holds for a real plate's edge crossing the web's end: a 385 mm web with its flange,
+ending on a 740 mm web whose strip line is at 370 mm, leaves a 15 mm piece there, so the strip
+line's end moves onto the flange's line too (`edge_lines`). Only strip corners move; what they
+move onto is never moved.
 """
 
 import collections
@@ -36,7 +41,7 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
         return dictionary, []
     tol = _tol(dictionary, tolerance)
     points = dictionary.points
-    normal, shared = _strip_edges(dictionary, tol)
+    normal, shared, covered = _strips(dictionary, tol)
     if not shared:
         return dictionary, []
     users = collections.Counter(c for p in dictionary.plates.values() for c in set(p.corners))
@@ -44,6 +49,11 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
     response = np.array(list(dictionary.response_points.values()), dtype=float).reshape(-1, 3)
 
     lines, (a, b, line_normal) = _line_arrays(points, normal, shared)
+    edges, (ea, eb, edge_normal) = _edge_arrays(dictionary, tol, shared, covered)
+    onto_of = [shared[e] for e in lines] + [[owner] for _, owner in edges]
+    a, b = np.concatenate([a, ea]), np.concatenate([b, eb])
+    line_normal = np.concatenate([line_normal, edge_normal])
+    box_lo, box_hi = np.minimum(a, b) - tol, np.maximum(a, b) + tol
     moves = []
     for e, pair in sorted(shared.items(), key=lambda item: sorted(item[0])):
         for q in sorted(e):
@@ -62,12 +72,15 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
             if abs(direction @ _unit(ends[1]) + 1.0) > 1e-6:
                 continue  # not on a straight web end
             limit = fraction * min(np.linalg.norm(v) for v in ends)
-            hits, ts = crossings(points[q], direction, -limit, limit, a, b, line_normal,
-                                 normal[pair[0]], tol)
-            candidates = [(int(k), float(t)) for k, t in zip(hits, ts) if 1e-9 < abs(t) < limit]
+            near = np.flatnonzero(np.all((box_lo <= points[q] + limit)
+                                         & (box_hi >= points[q] - limit), axis=1))
+            hits, ts = crossings(points[q], direction, -limit, limit, a[near], b[near],
+                                 line_normal[near], normal[pair[0]], tol)
+            candidates = [(int(k), float(t)) for k, t in zip(near[hits], ts)
+                          if 1e-9 < abs(t) < limit]
             if candidates:
                 k, t = min(candidates, key=lambda kt: (abs(kt[1]), kt[0]))
-                moves.append((abs(t), q, points[q] + t * direction, shared[lines[k]], pair))
+                moves.append((abs(t), q, points[q] + t * direction, onto_of[k], pair))
     out = copy.copy(dictionary)
     out.points = dict(points)
     moved, vacated, report = set(), [], []
@@ -93,6 +106,45 @@ def strip_lines(dictionary, tolerance=None):
     return _line_arrays(dictionary.points, normal, shared)[1]
 
 
+def edge_lines(dictionary, tolerance=None):
+    """(a, b, normal): every side of every plane plate (strips too), once per plate that has
+    it, with that plate's unit normal: the structure lines a strip line's end may snap onto
+    where they cross its web's end (app.refine.snap_strip_ends; sides parallel to the end
+    never cross it)."""
+    return _edge_arrays(dictionary, _tol(dictionary, tolerance))[1]
+
+
+def _edge_arrays(dictionary, tol, exclude=(), covered=None):
+    """([(side, plate id)], (a, b, normal)) of edge_lines, leaving out the sides in
+    `exclude` (the strip lines, met as such) and the strips a web given whole covers (the
+    refinement draws that web's lines from them, and snaps them itself). Normals by corner
+    count at once (a call per plate cost 0.15 s at 2,000 plates)."""
+    points = dictionary.points
+    covered = _strips(dictionary, tol)[2] if covered is None else covered
+    by_count = collections.defaultdict(list)
+    for p in dictionary.plates.values():
+        if (p.id not in covered and len(p.corners) >= 3
+                and all(c in points for c in p.corners)):
+            by_count[len(p.corners)].append(p)
+    sides, a, b, normals = [], [], [], []
+    for plates in by_count.values():
+        xyz = np.array([[points[c] for c in p.corners] for p in plates], dtype=float)
+        n = np.cross(xyz, np.roll(xyz, -1, axis=1)).sum(axis=1)  # Newell's sum
+        size = np.linalg.norm(n, axis=1)
+        n = n / np.where(size > 0, size, 1.0)[:, None]
+        plane = np.max(np.abs(np.einsum("pcj,pj->pc", xyz - xyz[:, :1], n)), axis=1) <= tol
+        for k in np.flatnonzero((size > 0) & plane):  # warped plates: no one plane to cross
+            for x, y in _edges(plates[k]):
+                if x != y and frozenset((x, y)) not in exclude:
+                    sides.append((frozenset((x, y)), plates[k].id))
+                    a.append(points[x])
+                    b.append(points[y])
+                    normals.append(n[k])
+    arrays = (np.array(a, dtype=float).reshape(-1, 3), np.array(b, dtype=float).reshape(-1, 3),
+              np.array(normals, dtype=float).reshape(-1, 3))
+    return sides, arrays
+
+
 def _line_arrays(points, normal, shared):
     """The shared sides in a fixed order, and (a, b, normal) arrays of them."""
     lines = sorted(shared, key=sorted)
@@ -104,6 +156,12 @@ def _line_arrays(points, normal, shared):
 def _strip_edges(dictionary, tol):
     """({strip id: unit normal}, {frozenset of 2 point ids: [the 2 strips sharing that side]})
     of the web strips not covered by a web given whole."""
+    normal, shared, _ = _strips(dictionary, tol)
+    return normal, shared
+
+
+def _strips(dictionary, tol):
+    """_strip_edges, and the ids of the strips a web given whole covers."""
     points = dictionary.points
     strips = [p for p in dictionary.plates.values()
               if p.strip_of is not None and len(p.corners) == 4
@@ -114,7 +172,8 @@ def _strip_edges(dictionary, tol):
     wholes = [(w, n) for w in wholes for n in (_quad_normal(w),) if n is not None]
     wholes = (wholes, np.array([w.min(axis=0) for w, _ in wholes]).reshape(-1, 3) - tol,
               np.array([w.max(axis=0) for w, _ in wholes]).reshape(-1, 3) + tol)
-    strips = [p for p in strips if not _covered(p, points, wholes, tol)]
+    covered = {p.id for p in strips if _covered(p, points, wholes, tol)}
+    strips = [p for p in strips if p.id not in covered]
     normal = {p.id: n for p in strips
               for n in (_quad_normal(np.array([points[c] for c in p.corners])),) if n is not None}
     owners = collections.defaultdict(list)
@@ -124,7 +183,7 @@ def _strip_edges(dictionary, tol):
                 owners[frozenset((a, b))].append(p.id)
     shared = {e: o for e, o in owners.items() if len(e) == 2 and len(o) == 2
               and abs(abs(normal[o[0]] @ normal[o[1]]) - 1.0) < 1e-6}
-    return normal, shared
+    return normal, shared, covered
 
 
 def _quad_normal(xyz):

@@ -427,6 +427,35 @@ def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, mov
     assert summaries[0.35]["lambda"] >= lambda_floor > summaries[0.0]["lambda"]
 
 
+def test_a_strip_line_ends_on_the_edge_of_the_plate_its_web_ends_on():
+    """A web given whole, 400 mm high (strip lines at 100, 200, 300 mm), ending on a plate
+    315 mm high across it: the plate's lower edge meets the web's end 15 mm from its lowest
+    strip line, a 15 mm piece there unsnapped; snapped, that line moves onto the edge
+    (core.junctions.edge_lines; the whole line, straight, as only one end asks) and the piece
+    is gone."""
+    d = dm.ElementDictionary(name="web on a plate")
+    points = {"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -400),
+              "a0b": (0, 0, -400), "b0": (0, -1000, 0), "b1": (0, 1000, 0),
+              "b2": (0, 1000, -315), "b3": (0, -1000, -315)}
+    for k, xyz in points.items():
+        d.points[k] = np.array(xyz, dtype=float)
+    d.plates["A"] = dm.Plate("A", ["a0t", "a1t", "a1b", "a0b"], kind="web", thickness=10.0)
+    d.plates["B"] = dm.Plate("B", ["b0", "b1", "b2", "b3"], kind="plate", thickness=10.0)
+    summaries = {}
+    for fraction in (0.0, 0.35):
+        options = MeshOptions(snap_strip_corners=fraction)
+        refined = refine.refine(d, options)
+        result, _ = mesher.mesh_structure(refined, options)
+        summaries[fraction] = quality.summary(result, quality.element_quality(result))
+        assert_conforming(result, d, refined)
+        moved = [(r["by"], r["at"]) for r in refined.report["repairs"]
+                 if r["kind"] == "strip line end moved"]
+        assert sorted(moved) == ([(15.0, [0.0, 0.0, -315.0]), (15.0, [2000.0, 0.0, -315.0])]
+                                 if fraction else [])  # one end asks: the line moves straight
+    assert summaries[0.0]["min_edge_ratio"] < 0.2 < summaries[0.35]["min_edge_ratio"]
+    assert summaries[0.35]["lambda"] > summaries[0.0]["lambda"]
+
+
 def test_g1_through_a_freecad_document_meshes_like_its_dictionary():
     """The same model read back from the FreeCAD document the import builds (no size hints
     there, webs and their strips as objects): about the same mesh as from its JSON. Session

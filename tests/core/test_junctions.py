@@ -3,6 +3,7 @@
 import numpy as np
 
 from conftest import two_webs
+from freecad_shipmesh.core import dictionary as dm
 from freecad_shipmesh.core import junctions
 
 
@@ -41,3 +42,49 @@ def test_a_corner_a_rod_ends_on_stays():
 def test_off_leaves_the_dictionary_as_it_is():
     d = two_webs()
     assert junctions.snap_strip_corners(d, 0.0) == (d, [])
+
+
+def _web_on_a_plate(strips):
+    """Web A (x from 0 to 2000, y = 0) 400 mm high, given as 4 strips of 100 mm or whole,
+    ending on plate B (the plane x = 0, y from -1000 to 1000) 315 mm high: B's lower edge
+    crosses A's end 15 mm below A's lowest strip line."""
+    d = dm.ElementDictionary(name="web on a plate")
+    levels = [0.0, -100.0, -200.0, -300.0, -400.0] if strips else [0.0, -400.0]
+    for k, z in enumerate(levels):
+        d.points["a0_%d" % k] = np.array([0.0, 0.0, z])
+        d.points["a1_%d" % k] = np.array([2000.0, 0.0, z])
+    for k in range(len(levels) - 1):
+        d.plates["A%d" % k] = dm.Plate("A%d" % k, ["a0_%d" % k, "a1_%d" % k, "a1_%d" % (k + 1),
+                                                   "a0_%d" % (k + 1)], kind="web",
+                                       strip_of="" if strips else None)
+    for name, xyz in (("b0", (0, -1000, 0)), ("b1", (0, 1000, 0)), ("b2", (0, 1000, -315)),
+                      ("b3", (0, -1000, -315))):
+        d.points[name] = np.array(xyz, dtype=float)
+    d.plates["B"] = dm.Plate("B", ["b0", "b1", "b2", "b3"], kind="plate")
+    return d
+
+
+def test_a_strip_corner_near_a_plate_s_edge_crossing_its_end_moves_onto_it():
+    """Not only another web's strip lines: B's edge, 15 mm from A's strip corner at its end,
+    takes the corner (one repair naming B); A's far end and its other corners stay."""
+    d = _web_on_a_plate(strips=True)
+    snapped, moves = junctions.snap_strip_corners(d, 0.35)
+    assert [(m["point"], m["by"], m["onto"], m["strips"]) for m in moves] == [
+        ("a0_3", 15.0, ["B"], ["A2", "A3"])]
+    assert np.allclose(snapped.points["a0_3"], [0.0, 0.0, -315.0])
+    for k, v in d.points.items():
+        if k != "a0_3":
+            assert np.array_equal(snapped.points[k], v), k
+
+
+def test_the_edges_of_plates_in_the_end_s_plane_are_the_targets():
+    """edge_lines: every side of every plane plate once per plate, with its normal; a strip a
+    web given whole covers gives none (the refinement draws and snaps that web's lines)."""
+    a, b, normal = junctions.edge_lines(_web_on_a_plate(strips=True))
+    assert len(a) == 4 * 4 + 4
+    assert np.allclose(np.abs(normal[-4:]), [1.0, 0.0, 0.0])
+    d = _web_on_a_plate(strips=True)
+    d.points["w0"], d.points["w1"] = np.array([0.0, 0, 0]), np.array([2000.0, 0, 0])
+    d.points["w2"], d.points["w3"] = np.array([2000.0, 0, -400]), np.array([0.0, 0, -400])
+    d.plates["W"] = dm.Plate("W", ["w0", "w1", "w2", "w3"], kind="web")
+    assert len(junctions.edge_lines(d)[0]) == 4 + 4  # W and B; A's strips are W's
