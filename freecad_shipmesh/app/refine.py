@@ -19,6 +19,7 @@ import FreeCAD  # noqa: E402
 import Part  # noqa: E402
 
 from ..core import bounds  # noqa: E402
+from ..core import corners  # noqa: E402
 from ..core import forked  # noqa: E402
 from ..core import junctions  # noqa: E402
 from ..core import rings  # noqa: E402
@@ -885,6 +886,12 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
     if snapped:
         say(0.0, "{} web strip corners moved onto other webs' strip lines (up to {:g} mm)"
             .format(len(snapped), max(m["by"] for m in snapped)))
+    dictionary, sharpened = corners.sharpen_corners(dictionary, options.sharp_corners,
+                                                    bounds.min_size(dictionary, options))
+    if sharpened:
+        say(0.0, "{} openings meshed with sharp corners (radii up to {:g} mm, below {:g} mm)"
+            .format(len(sharpened), max(m["radius"] for m in sharpened),
+                    sharpened[0]["limit"]))
     inputs = fuse_inputs(dictionary, options, say)
     tol = inputs.tolerance
     plate_ids, faces, lines, rods = inputs.plate_ids, inputs.faces, inputs.lines, inputs.rods
@@ -1000,7 +1007,7 @@ def refine(dictionary, options=None, progress=None, on_brep=None):
         "opening_regions_removed": len(in_opening),
         "openings_not_fused": inputs.holes_alone,
         "overlaps": _report_overlaps(face_plates, result_faces),
-        "repairs": snapped + inputs.snapped_ends + found,
+        "repairs": snapped + sharpened + inputs.snapped_ends + found,
         "imprinted_points": imprinted,
         "area_input": inputs.input_area(),
         "area_refined": float(sum(face_areas)),

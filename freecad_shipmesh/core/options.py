@@ -166,6 +166,13 @@ class MeshOptions:
         "core.junctions) or a strip line's end (webs split here: app.refine.snap_strip_ends) "
         "closer than this many strip widths to the other web's strip line moves onto it "
         "(0: off)")
+    sharp_corners: float = _option(
+        0.2357, "--sharp-corners", _number(0.0, 1.0, open_high=True),
+        "an opening's corner arcs of a radius below this many minimum sizes are meshed as "
+        "sharp corners (core.corners: below 1 / (3 sqrt 2) = 0.2357 their one chord breaks "
+        "the class edge ratio beside an element of the minimum size; 0: off)")
+    # corpus CI seeds: mean lambda 91.41 -> 91.61 at 0.2357 (12 better, 9 same, none worse);
+    # 0.5: 91.76 but seed 15 -0.27
     # G1: 12 corners and 8 line ends, lambda 97.5 -> 98.4, tau 2.4 -> 1.8 (0.25: 97.9; 0.5:
     # 98.0, tau 1.5, with corners only); two whole webs, 450 and 400 mm, at a corner: 94.4 -> 99.4
     align_junctions: bool = _option(

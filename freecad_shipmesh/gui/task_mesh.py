@@ -529,6 +529,8 @@ class TaskMeshPanel:
         f.ck_snap_strips.setChecked(bool(opts.snap_strip_corners))
         f.ck_opening_rings.setChecked(bool(opts.opening_rings))
         self._snap_fraction = opts.snap_strip_corners or MeshOptions().snap_strip_corners
+        f.ck_sharp_corners.setChecked(bool(opts.sharp_corners))
+        self._sharp_fraction = opts.sharp_corners or MeshOptions().sharp_corners
         f.sb_smoothing.setValue(int(opts.smoothing))
         f.sb_time_limit.setValue(preferences.time_limit())
         self._degenerate = (opts.degenerate_angle, opts.degenerate_ratio)
@@ -559,6 +561,7 @@ class TaskMeshPanel:
             transfinite=f.ck_transfinite.isChecked(),
             snap_strip_corners=self._snap_fraction if f.ck_snap_strips.isChecked() else 0.0,
             opening_rings=f.ck_opening_rings.isChecked(),
+            sharp_corners=self._sharp_fraction if f.ck_sharp_corners.isChecked() else 0.0,
             smoothing=f.sb_smoothing.value(),
             degenerate_angle=self._degenerate[0],
             degenerate_ratio=self._degenerate[1],

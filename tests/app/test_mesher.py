@@ -456,6 +456,56 @@ def test_a_strip_line_ends_on_the_edge_of_the_plate_its_web_ends_on():
     assert summaries[0.35]["lambda"] > summaries[0.0]["lambda"]
 
 
+@pytest.mark.parametrize("route", ["dictionary", "freecad face"])
+def test_an_opening_s_tight_corners_are_meshed_sharp(route):
+    """A 3000 x 600 mm web with a 440 x 240 mm lightening hole of 20 mm corners, at a minimum
+    size of 150 mm: each corner arc's one chord (28 mm) is below a third of its neighbours'
+    edges. Sharpened (core.corners, the default) the corners are the hole's box corners, a
+    repair says so, and the elements round the hole conform (measured: 58 elements, lambda
+    79.3, shortest / longest edge 0.06 -> 52, 100.0, 0.61). The same from a FreeCAD face whose
+    hole is drawn with fillets (an outline opening)."""
+    import FreeCAD
+    import Part
+
+    from freecad_shipmesh.app import shapes
+
+    d = dm.ElementDictionary(name="web")
+    for k, xyz in enumerate(((0, 0, 0), (3000, 0, 0), (3000, 0, -600), (0, 0, -600))):
+        d.points[str(k)] = np.array(xyz, dtype=float)
+    hole = dm.ParametricOpening(1500.0, 300.0, 0.0, 400.0, 200.0, 20.0)
+    d.plates["W"] = dm.Plate("W", ["0", "1", "2", "3"], kind="web", thickness=10.0,
+                             openings=[hole])
+    if route == "freecad face":
+        frame = d.plate_frame(d.plates["W"])
+        edges = [Part.LineSegment(*(FreeCAD.Vector(*p) for p in s.points)).toShape()
+                 if s.kind == "line" else Part.Arc(*(FreeCAD.Vector(*p) for p in s.points))
+                 .toShape() for s in hole.segments(frame)]
+        outer = Part.makePolygon([FreeCAD.Vector(*d.points[c]) for c in "01230"])
+        face = Part.Face([outer, Part.Wire(edges)])
+        doc = FreeCAD.newDocument("sharp_corners")
+        try:
+            obj = doc.addObject("Part::Feature", "Web")
+            obj.Shape = face
+            doc.recompute()
+            d = shapes.dictionary_from_document(doc, warnings=[])
+        finally:
+            FreeCAD.closeDocument(doc.Name)
+        assert isinstance(next(iter(d.plates.values())).openings[0], dm.OutlineOpening)
+    measured = {}
+    for fraction in (0.0, MeshOptions().sharp_corners):
+        options = MeshOptions(min_size=150.0, max_size=225.0, sharp_corners=fraction)
+        refined = refine.refine(d, options)
+        result, _ = mesher.mesh_structure(refined, options)
+        measured[fraction] = quality.summary(result, quality.element_quality(result))
+        sharpened = [r for r in refined.report["repairs"]
+                     if r["kind"] == "opening corners sharpened"]
+        assert [round(r["radius"], 6) for r in sharpened] == ([20.0] if fraction else [])
+        corner = np.array([1720.0, 0.0, -420.0])  # the hole's box corner
+        assert (np.min(np.linalg.norm(result.nodes - corner, axis=1)) < 1e-6) == bool(fraction)
+    assert measured[0.0]["min_edge_ratio"] < 1.0 / 3.0 <= measured[0.2357]["min_edge_ratio"]
+    assert measured[0.2357]["lambda"] > measured[0.0]["lambda"]
+
+
 def test_g1_through_a_freecad_document_meshes_like_its_dictionary():
     """The same model read back from the FreeCAD document the import builds (no size hints
     there, webs and their strips as objects): about the same mesh as from its JSON. Session

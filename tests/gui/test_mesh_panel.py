@@ -246,7 +246,8 @@ def test_every_panel_option_reaches_the_worker_unchanged():
                          virtual_stiffeners=False,
                          align_junctions=True, opening_rings=True, render=False,
                          formats=("msh", "bdf"),
-                         opening_segments=6, snap_strip_corners=0.2, max_elements=1000,
+                         opening_segments=6, snap_strip_corners=0.2, sharp_corners=0.3,
+                         max_elements=1000,
                          default_thickness=12.0, default_profile="HP200x10")
     default = MeshOptions()
     same = [f.name for f in dataclasses.fields(MeshOptions)
@@ -271,6 +272,23 @@ def test_the_web_junction_snapping_can_be_switched_off_in_the_panel(sample_doc):
         assert panel.options().snap_strip_corners == 0.0
         args = task_mesh.option_arguments(panel.options())
         assert args[args.index("--snap-strip-corners") + 1] in ("0", "0.0")
+    finally:
+        close_panel(panel)
+
+
+def test_sharp_opening_corners_can_be_switched_off_in_the_panel(sample_doc):
+    """The idealisation of tight opening corners (core.corners) is on by default and shown as
+    such; unticked, the worker gets --sharp-corners 0."""
+    from freecad_shipmesh.core.options import MeshOptions
+
+    panel = open_panel_by_command()
+    try:
+        assert panel.form.ck_sharp_corners.isChecked()
+        assert panel.options().sharp_corners == MeshOptions().sharp_corners
+        panel.form.ck_sharp_corners.setChecked(False)
+        assert panel.options().sharp_corners == 0.0
+        args = task_mesh.option_arguments(panel.options())
+        assert args[args.index("--sharp-corners") + 1] in ("0", "0.0")
     finally:
         close_panel(panel)
 
