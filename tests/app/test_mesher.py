@@ -397,6 +397,32 @@ def test_snapped_strip_corners_take_the_slivers_out_of_a_junction():
     assert measured[0.35]["lambda"] > measured[0.0]["lambda"]
 
 
+def _two_plates(points, kind_b):
+    """Web A on the points a0t a1t a1b a0b and plate B (of kind_b) on the four others."""
+    d = dm.ElementDictionary(name="two plates")
+    for k, xyz in points.items():
+        d.points[k] = np.array(xyz, dtype=float)
+    names = list(points)
+    d.plates["A"] = dm.Plate("A", names[:4], kind="web", thickness=10.0)
+    d.plates["B"] = dm.Plate("B", names[4:], kind=kind_b, thickness=10.0)
+    return d
+
+
+def _meshed_with_and_without_snapping(d):
+    """({fraction: quality summary}, {fraction: sorted (by, at) of the strip line ends
+    moved}) meshed with snap_strip_corners 0 and 0.35, every mesh conforming."""
+    summaries, ends = {}, {}
+    for fraction in (0.0, 0.35):
+        options = MeshOptions(snap_strip_corners=fraction)
+        refined = refine.refine(d, options)
+        result, _ = mesher.mesh_structure(refined, options)
+        summaries[fraction] = quality.summary(result, quality.element_quality(result))
+        assert_conforming(result, d, refined)
+        ends[fraction] = sorted((r["by"], r["at"]) for r in refined.report["repairs"]
+                                if r["kind"] == "strip line end moved")
+    return summaries, ends
+
+
 @pytest.mark.parametrize("b_at_x, moved, lambda_floor", [(0.0, [12.5, 25.0, 37.5], 99.0),
                                                           (1000.0, [12.5, 25.0], 93.0)])
 def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, moved,
@@ -405,24 +431,12 @@ def test_whole_webs_of_other_heights_meet_on_each_others_strip_lines(b_at_x, mov
     corner (B at x = 0) or B ending on A's face (x = 1000): the strip lines the refinement
     draws end on the other web's where they come within 0.35 of a strip width (measured
     lambda 91.2 -> 99.0 at the corner, 88.5 -> 93.5 at the T, at 159 mm along the webs)."""
-    d = dm.ElementDictionary(name="whole webs")
-    points = {"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -450),
-              "a0b": (0, 0, -450), "b0t": (b_at_x, 0, 0), "b1t": (b_at_x, 2000, 0),
-              "b1b": (b_at_x, 2000, -400), "b0b": (b_at_x, 0, -400)}
-    for k, xyz in points.items():
-        d.points[k] = np.array(xyz, dtype=float)
-    d.plates["A"] = dm.Plate("A", ["a0t", "a1t", "a1b", "a0b"], kind="web", thickness=10.0)
-    d.plates["B"] = dm.Plate("B", ["b0t", "b1t", "b1b", "b0b"], kind="web", thickness=10.0)
-    summaries = {}
+    d = _two_plates({"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -450),
+                     "a0b": (0, 0, -450), "b0t": (b_at_x, 0, 0), "b1t": (b_at_x, 2000, 0),
+                     "b1b": (b_at_x, 2000, -400), "b0b": (b_at_x, 0, -400)}, "web")
+    summaries, ends = _meshed_with_and_without_snapping(d)
     for fraction in (0.0, 0.35):
-        options = MeshOptions(snap_strip_corners=fraction)
-        refined = refine.refine(d, options)
-        result, _ = mesher.mesh_structure(refined, options)
-        summaries[fraction] = quality.summary(result, quality.element_quality(result))
-        assert_conforming(result, d, refined)
-        ends = sorted({r["by"] for r in refined.report["repairs"]
-                       if r["kind"] == "strip line end moved"})
-        assert ends == (moved if fraction else [])
+        assert sorted({by for by, _ in ends[fraction]}) == (moved if fraction else [])
     assert summaries[0.0]["min_edge_ratio"] < 0.2
     assert summaries[0.35]["lambda"] >= lambda_floor > summaries[0.0]["lambda"]
 
@@ -433,25 +447,12 @@ def test_a_strip_line_ends_on_the_edge_of_the_plate_its_web_ends_on():
     strip line, a 15 mm piece there unsnapped; snapped, that line moves onto the edge
     (core.junctions.edge_lines; the whole line, straight, as only one end asks) and the piece
     is gone."""
-    d = dm.ElementDictionary(name="web on a plate")
-    points = {"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -400),
-              "a0b": (0, 0, -400), "b0": (0, -1000, 0), "b1": (0, 1000, 0),
-              "b2": (0, 1000, -315), "b3": (0, -1000, -315)}
-    for k, xyz in points.items():
-        d.points[k] = np.array(xyz, dtype=float)
-    d.plates["A"] = dm.Plate("A", ["a0t", "a1t", "a1b", "a0b"], kind="web", thickness=10.0)
-    d.plates["B"] = dm.Plate("B", ["b0", "b1", "b2", "b3"], kind="plate", thickness=10.0)
-    summaries = {}
-    for fraction in (0.0, 0.35):
-        options = MeshOptions(snap_strip_corners=fraction)
-        refined = refine.refine(d, options)
-        result, _ = mesher.mesh_structure(refined, options)
-        summaries[fraction] = quality.summary(result, quality.element_quality(result))
-        assert_conforming(result, d, refined)
-        moved = [(r["by"], r["at"]) for r in refined.report["repairs"]
-                 if r["kind"] == "strip line end moved"]
-        assert sorted(moved) == ([(15.0, [0.0, 0.0, -315.0]), (15.0, [2000.0, 0.0, -315.0])]
-                                 if fraction else [])  # one end asks: the line moves straight
+    d = _two_plates({"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -400),
+                     "a0b": (0, 0, -400), "b0": (0, -1000, 0), "b1": (0, 1000, 0),
+                     "b2": (0, 1000, -315), "b3": (0, -1000, -315)}, "plate")
+    summaries, ends = _meshed_with_and_without_snapping(d)
+    assert ends[0.0] == []
+    assert ends[0.35] == [(15.0, [0.0, 0.0, -315.0]), (15.0, [2000.0, 0.0, -315.0])]
     assert summaries[0.0]["min_edge_ratio"] < 0.2 < summaries[0.35]["min_edge_ratio"]
     assert summaries[0.35]["lambda"] > summaries[0.0]["lambda"]
 

@@ -259,36 +259,23 @@ def test_every_panel_option_reaches_the_worker_unchanged():
         assert pipeline.options_from_args(args) == options
 
 
-def test_the_web_junction_snapping_can_be_switched_off_in_the_panel(sample_doc):
-    """An idealisation that moves strip corners is on by default and shown as such; unticked,
-    the worker gets --snap-strip-corners 0."""
+@pytest.mark.parametrize("box, option, flag", [
+    ("ck_snap_strips", "snap_strip_corners", "--snap-strip-corners"),
+    ("ck_sharp_corners", "sharp_corners", "--sharp-corners")])
+def test_an_idealisation_on_by_default_can_be_switched_off_in_the_panel(sample_doc, box, option,
+                                                                         flag):
+    """Idealisations that move geometry (strip corners snapped at web junctions, tight opening
+    corners made sharp) are on by default and shown as such; unticked, the worker gets 0."""
     from freecad_shipmesh.core.options import MeshOptions
 
     panel = open_panel_by_command()
     try:
-        assert panel.form.ck_snap_strips.isChecked()
-        assert panel.options().snap_strip_corners == MeshOptions().snap_strip_corners
-        panel.form.ck_snap_strips.setChecked(False)
-        assert panel.options().snap_strip_corners == 0.0
+        assert getattr(panel.form, box).isChecked()
+        assert getattr(panel.options(), option) == getattr(MeshOptions(), option)
+        getattr(panel.form, box).setChecked(False)
+        assert getattr(panel.options(), option) == 0.0
         args = task_mesh.option_arguments(panel.options())
-        assert args[args.index("--snap-strip-corners") + 1] in ("0", "0.0")
-    finally:
-        close_panel(panel)
-
-
-def test_sharp_opening_corners_can_be_switched_off_in_the_panel(sample_doc):
-    """The idealisation of tight opening corners (core.corners) is on by default and shown as
-    such; unticked, the worker gets --sharp-corners 0."""
-    from freecad_shipmesh.core.options import MeshOptions
-
-    panel = open_panel_by_command()
-    try:
-        assert panel.form.ck_sharp_corners.isChecked()
-        assert panel.options().sharp_corners == MeshOptions().sharp_corners
-        panel.form.ck_sharp_corners.setChecked(False)
-        assert panel.options().sharp_corners == 0.0
-        args = task_mesh.option_arguments(panel.options())
-        assert args[args.index("--sharp-corners") + 1] in ("0", "0.0")
+        assert args[args.index(flag) + 1] in ("0", "0.0")
     finally:
         close_panel(panel)
 
