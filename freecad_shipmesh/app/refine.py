@@ -351,9 +351,9 @@ def snap_strip_ends(splits, fraction, tol, given=None):
     that end within `fraction` of a strip width of its own strip line, its line ends there
     instead (slanting by as much over its length): the slivers between two webs' levels
     (400 and 450 mm webs: 12.5 to 37.5 mm) go, as core.junctions does for webs given as
-    strips. `given`: (a, b, normal) of the strip lines of webs given as strips
-    (core.junctions.strip_lines) and of the plates' sides (core.junctions.edge_lines: a
-    flange's line 15 mm from a strip line), met the same way. Webs in the order given; a line
+    strips. `given`: (a, b, normal) of the strip lines of webs given as strips and of the
+    plates' sides (core.junctions.snap_targets: a flange's line 15 mm from a strip line), met
+    the same way. Webs in the order given; a line
     already meeting another's end is left as it is. Returns one repair entry per moved line
     end."""
     given = given if given is not None else (np.zeros((0, 3)),) * 3
@@ -673,10 +673,8 @@ def _split_webs(dictionary, options, out):
                              rings=options.opening_rings, points=points, outlines=own)
             out.replaced.update(split.replaced)
         out.webs[pid] = split
-    given = tuple(np.concatenate(pair) for pair in zip(junctions.strip_lines(dictionary),
-                                                        junctions.edge_lines(dictionary)))
     out.snapped_ends = snap_strip_ends(list(out.webs.values()), options.snap_strip_corners,
-                                       out.tolerance, given)
+                                       out.tolerance, junctions.snap_targets(dictionary))
 
 
 def _structure_segments(dictionary, out):

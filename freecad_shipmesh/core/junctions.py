@@ -11,7 +11,7 @@ hand; reported as a repair, and off with `snap_strip_corners = 0`.
 
 The same holds for a real plate's edge crossing the web's end: a 385 mm web with its flange,
 ending on a 740 mm web whose strip line is at 370 mm, leaves a 15 mm piece there, so the strip
-line's end moves onto the flange's line too (`edge_lines`). Only strip corners move; what they
+line's end moves onto the flange's line too (`snap_targets`). Only strip corners move; what they
 move onto is never moved.
 """
 
@@ -98,24 +98,23 @@ def snap_strip_corners(dictionary, fraction, tolerance=None):
     return (out, report) if report else (dictionary, [])
 
 
-def strip_lines(dictionary, tolerance=None):
-    """(a, b, normal): the sides two coplanar web strips of the dictionary share (the strip
-    lines of webs given as strips; strips a web given whole covers are left out: the
-    refinement draws that web's own), as arrays of end points and their web's unit normal."""
-    normal, shared = _strip_edges(dictionary, _tol(dictionary, tolerance))
-    return _line_arrays(dictionary.points, normal, shared)[1]
-
-
-def edge_lines(dictionary, tolerance=None):
-    """(a, b, normal): every side of every plane plate (strips too), once per plate that has
-    it, with that plate's unit normal: the structure lines a strip line's end may snap onto
-    where they cross its web's end (app.refine.snap_strip_ends; sides parallel to the end
-    never cross it)."""
-    return _edge_arrays(dictionary, _tol(dictionary, tolerance))[1]
+def snap_targets(dictionary, tolerance=None):
+    """(a, b, normal): the lines a strip line's end the refinement draws may snap onto
+    (app.refine.snap_strip_ends), as arrays of end points and their plate's unit normal: the
+    sides two coplanar web strips share (the strip lines of webs given as strips; strips a
+    web given whole covers are left out: the refinement draws that web's own), then every
+    side of every other plane plate, once per plate that has it (sides parallel to a web's
+    end never cross it)."""
+    tol = _tol(dictionary, tolerance)
+    normal, shared, covered = _strips(dictionary, tol)
+    strips = _line_arrays(dictionary.points, normal, shared)[1]
+    edges = _edge_arrays(dictionary, tol, shared, covered)[1]
+    return tuple(np.concatenate(pair) for pair in zip(strips, edges))
 
 
 def _edge_arrays(dictionary, tol, exclude=(), covered=None):
-    """([(side, plate id)], (a, b, normal)) of edge_lines, leaving out the sides in
+    """([(side, plate id)], (a, b, normal)) of every side of every plane plate, leaving out
+    the sides in
     `exclude` (the strip lines, met as such) and the strips a web given whole covers (the
     refinement draws that web's lines from them, and snaps them itself). Normals by corner
     count at once (a call per plate cost 0.15 s at 2,000 plates)."""

@@ -445,7 +445,7 @@ def test_a_strip_line_ends_on_the_edge_of_the_plate_its_web_ends_on():
     """A web given whole, 400 mm high (strip lines at 100, 200, 300 mm), ending on a plate
     315 mm high across it: the plate's lower edge meets the web's end 15 mm from its lowest
     strip line, a 15 mm piece there unsnapped; snapped, that line moves onto the edge
-    (core.junctions.edge_lines; the whole line, straight, as only one end asks) and the piece
+    (core.junctions.snap_targets; the whole line, straight, as only one end asks) and the piece
     is gone."""
     d = _two_plates({"a0t": (0, 0, 0), "a1t": (2000, 0, 0), "a1b": (2000, 0, -400),
                      "a0b": (0, 0, -400), "b0": (0, -1000, 0), "b1": (0, 1000, 0),

@@ -77,14 +77,15 @@ def test_a_strip_corner_near_a_plate_s_edge_crossing_its_end_moves_onto_it():
             assert np.array_equal(snapped.points[k], v), k
 
 
-def test_the_edges_of_plates_in_the_end_s_plane_are_the_targets():
-    """edge_lines: every side of every plane plate once per plate, with its normal; a strip a
-    web given whole covers gives none (the refinement draws and snaps that web's lines)."""
-    a, b, normal = junctions.edge_lines(_web_on_a_plate(strips=True))
-    assert len(a) == 4 * 4 + 4
+def test_the_snap_targets_are_strip_lines_and_the_plates_sides():
+    """snap_targets: the strip lines (3 of A's), then every side of every plane plate once per
+    plate, with its normal; a strip a web given whole covers gives none (the refinement draws
+    and snaps that web's lines)."""
+    a, b, normal = junctions.snap_targets(_web_on_a_plate(strips=True))
+    assert len(a) == 3 + (4 * 4 - 2 * 3) + 4  # A's strips share 3 sides, met as strip lines
     assert np.allclose(np.abs(normal[-4:]), [1.0, 0.0, 0.0])
     d = _web_on_a_plate(strips=True)
     d.points["w0"], d.points["w1"] = np.array([0.0, 0, 0]), np.array([2000.0, 0, 0])
     d.points["w2"], d.points["w3"] = np.array([2000.0, 0, -400]), np.array([0.0, 0, -400])
     d.plates["W"] = dm.Plate("W", ["w0", "w1", "w2", "w3"], kind="web")
-    assert len(junctions.edge_lines(d)[0]) == 4 + 4  # W and B; A's strips are W's
+    assert len(junctions.snap_targets(d)[0]) == 4 + 4  # W and B; A's strips are W's
