@@ -202,11 +202,14 @@ class MeshOptions:
     # auto sizes a structure drawn with whole webs (FreeCAD) as the same one given as strips
     # (JSON): the strips give the 4 elements over the height, the length takes the coarse size
     opening_segments: int = _option(
-        8, "--opening-segments", _number(3, 256, kind=int),
+        6, "--opening-segments", _number(3, 256, kind=int),
         "at least this many segments around an opening, per full circle of its arcs (fewer: "
         "coarser openings, more regular quads around them)")
-    # the sample at 32k: 6 gives lambda 95.1, xi 62.2, tau 1.2, 31,044 elements (a round
-    # opening is then a hexagon, 16 mm off a 240 mm circle) against 94.4, 54.2, 2.5, 34,217
+    # 6 (a hexagon, its sides as long as the radius: 16 mm off a 240 mm circle) against 8
+    # (an octagon, sides 0.77 r): corpus CI seeds mean lambda 91.57 -> 91.87, 18 better, 3 the
+    # same, none worse; the bundled sample 75.4 -> 86.1 (12,608 -> 10,515 elements); the
+    # openings test 80.0 -> 83.5; G1, G2, designer G1 / G2 the same; W1 97.84 -> 97.82 (the
+    # same 115 non-conforming elements of 5,267). docs/SIZING.md, rule 3
     # Gmsh
     algorithm: str = _option(
         "frontal-quad", "--algorithm", Domain(kind=str, choices=ALGORITHMS),

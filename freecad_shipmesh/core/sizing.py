@@ -123,7 +123,7 @@ def is_sliver(length, sides, fine):
         SLIVER_WIDTH * fine)
 
 
-def curve_sizes(curves, straight, radius, fine, coarse, strip_curves=(), opening_segments=8,
+def curve_sizes(curves, straight, radius, fine, coarse, strip_curves=(), opening_segments=6,
                 ring_curves=()):
     """Rules 1-3 and 5 of the module docstring: {curve: size} with the rule of each.
     ``radius(c)`` gives a curved curve's radius of curvature."""

@@ -43,27 +43,27 @@ def mesh_seed(seed, outdir, plates=PLATES, options=None, **model_args):
 # the mesher reaches (lambda, density) of (floor + 1.0, ceiling - 0.1) today, and a change that
 # worsens a seed beyond them fails. Raise a seed's floor when the mesher improves it.
 MEASURED = {
-    0: (93.0, 3.15),
-    1: (89.3, 4.49),
-    2: (90.2, 3.70),
-    3: (90.2, 2.11),
-    4: (87.7, 1.01),
-    5: (88.4, 1.31),
-    6: (89.7, 2.38),
+    0: (93.2, 3.13),
+    1: (89.6, 4.43),
+    2: (90.3, 3.62),
+    3: (90.5, 2.09),
+    4: (88.1, 1.00),
+    5: (89.4, 1.31),
+    6: (90.7, 2.38),
     7: (92.2, 0.88),
     8: (92.5, 1.82),
-    9: (89.7, 3.97),
-    10: (90.9, 2.14),
+    9: (90.0, 3.95),
+    10: (91.2, 2.14),
     11: (91.8, 0.98),
-    12: (93.5, 1.22),
-    13: (94.4, 1.68),
-    14: (90.6, 2.15),
-    15: (92.9, 1.29),
-    16: (90.3, 1.03),
-    17: (89.0, 2.64),
-    18: (84.8, 0.91),
+    12: (93.9, 1.22),
+    13: (94.5, 1.67),
+    14: (91.0, 2.15),
+    15: (93.1, 1.28),
+    16: (90.5, 1.02),
+    17: (89.2, 2.62),
+    18: (85.3, 0.91),
     19: (92.6, 0.92),
-    28: (87.4, 1.29)
+    28: (87.6, 1.28)
 }
 BROKEN_CHECKS = {}  # seeds whose mesh fails a conformity check: strict xfails, so a fix shows
 # (1: hanging nodes where 80 mm webs ended inside a frame's top strip, and 28: a zero-area

@@ -20,8 +20,10 @@ from freecad_shipmesh.core.mesh import ShellMesh  # noqa: E402
 from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
 
 # (lambda floor, element_density ceiling) of the whole model and lambda floors per plate:
-# measured at the commit that added the test (80.0, 2.19; deck 82.6, web 66.7) less one point
-MEASURED = {"lambda": 79.0, "density": 2.3, "deck": 81.6, "web": 65.7}
+# measured (83.5, 1.97; deck 86.8, web 63.6) less one point. At 8 segments a circle (before
+# session 10) 80.0, 2.19, deck 82.6, web 66.7: 6 took the web's non-conforming elements from
+# 32 to 28 but its elements from 96 to 77, so its share fell
+MEASURED = {"lambda": 82.5, "density": 2.07, "deck": 85.8, "web": 62.6}
 
 
 @pytest.fixture(scope="module")

@@ -38,7 +38,7 @@ def every_field_changed():
                        virtual_stiffeners=False,
                        align_junctions=True, opening_rings=True, render=False,
                        formats=("msh", "bdf"),
-                       opening_segments=6, snap_strip_corners=0.2, sharp_corners=0.3,
+                       opening_segments=10, snap_strip_corners=0.2, sharp_corners=0.3,
                        default_thickness=12.0,
                        default_profile="HP200x10")
 

@@ -41,7 +41,7 @@ def test_openings_add_rings_at_their_own_spacing():
     hole = ParametricOpening(1000.0, 500.0, r=50.0)
     _, parts = bounds.estimate_elements(plate(1000.0, 2000.0, [hole]), MeshOptions())
     assert parts["area"] == int(np.ceil((2e6 - np.pi * 2500) / 1e4))
-    assert parts["openings"] == 2 * 8  # 8 segments a circle at r = 50 (39 mm), two rings
+    assert parts["openings"] == 2 * 6  # 6 segments a circle at r = 50 (52 mm), two rings
 
 
 def test_a_run_above_the_cap_is_refused_with_its_estimate():

@@ -246,7 +246,7 @@ def test_every_panel_option_reaches_the_worker_unchanged():
                          virtual_stiffeners=False,
                          align_junctions=True, opening_rings=True, render=False,
                          formats=("msh", "bdf"),
-                         opening_segments=6, snap_strip_corners=0.2, sharp_corners=0.3,
+                         opening_segments=10, snap_strip_corners=0.2, sharp_corners=0.3,
                          max_elements=1000,
                          default_thickness=12.0, default_profile="HP200x10")
     default = MeshOptions()
