@@ -208,8 +208,9 @@ class MeshOptions:
     # 6 (a hexagon, its sides as long as the radius: 16 mm off a 240 mm circle) against 8
     # (an octagon, sides 0.77 r): corpus CI seeds mean lambda 91.57 -> 91.87, 18 better, 3 the
     # same, none worse; the bundled sample 75.4 -> 86.1 (12,608 -> 10,515 elements); the
-    # openings test 80.0 -> 83.5; G1, G2, designer G1 / G2 the same; W1 97.84 -> 97.82 (the
-    # same 115 non-conforming elements of 5,267). docs/SIZING.md, rule 3
+    # openings test 80.0 -> 83.5 (but its web 66.7 -> 63.6: 32 -> 28 non-conforming of 96 -> 77
+    # elements); G1, G2, designer G1 / G2 the same; W1 97.84 -> 97.82 (114 -> 115
+    # non-conforming, 5,286 -> 5,267 elements). docs/SIZING.md, rule 3
     # Gmsh
     algorithm: str = _option(
         "frontal-quad", "--algorithm", Domain(kind=str, choices=ALGORITHMS),
