@@ -19,3 +19,29 @@ def enum_int(value):
         return int(value)
     except TypeError:
         return int(value.value)
+
+
+def forget_when_destroyed(form):
+    """When Qt destroys a task panel's form, invalidate the Python wrappers of the form and its
+    widgets and collect the garbage. FreeCAD deletes a closed panel's widgets in C++; a wrapper
+    still referenced (a panel in a reference cycle waiting for the collector, a lambda a
+    signal holds) stays registered at its widget's address, and PySide2 hands it to whatever
+    new widget takes that address: a new panel's label came back as a 'QWidget' with no
+    setText now and then in the GUI suite. The wrappers are listed now, without the panel."""
+    import gc
+    import importlib
+
+    module = "shiboken6" if QtCore.qVersion().startswith("6") else "shiboken2"
+    try:
+        shiboken = importlib.import_module(module)
+    except ImportError:
+        shiboken = None
+    wrappers = [form] + list(form.findChildren(QtCore.QObject))
+
+    def invalidate(*_):
+        for wrapper in wrappers if shiboken is not None else ():
+            shiboken.invalidate(wrapper)
+        wrappers.clear()
+        QtCore.QTimer.singleShot(0, gc.collect)
+
+    form.destroyed.connect(invalidate)

@@ -14,6 +14,7 @@ from . import resources
 from .qt import QtGui
 from .qt import QtWidgets
 from .qt import enum_int
+from .qt import forget_when_destroyed
 
 EDIT_TRANSACTION = "ShipMesh: edit fine-mesh zone"
 
@@ -30,6 +31,7 @@ class TaskFineZonePanel:
         if not transaction_open:
             self.doc.openTransaction(EDIT_TRANSACTION)
         self.form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskFineZone"))
+        forget_when_destroyed(self.form)
         self.form.setWindowIcon(QtGui.QIcon(resources.icon("ShipMesh_FineZone")))
         names = ", ".join(z.Label for z in self.zones[:4])
         more = len(self.zones) - 4

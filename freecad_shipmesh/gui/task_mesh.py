@@ -39,6 +39,7 @@ from .qt import QtCore
 from .qt import QtGui
 from .qt import QtWidgets
 from .qt import enum_int
+from .qt import forget_when_destroyed
 from .view_provider import make_result
 
 WORKER_ENV = "SHIPMESH_WORKER_COMMAND"
@@ -440,6 +441,7 @@ class TaskMeshPanel:
         self.message = ""
         self.log_lines = []
         self.form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskMesh"))
+        forget_when_destroyed(self.form)
         # a window of its own: its progress repaints then flush alone instead of recomposing
         # the main window with the 3D view (PanelUpdates); designer G1: the GUI's CPU while
         # the worker runs 0.70-0.83 -> 0.14-0.18 s (Xvfb, software OpenGL)

@@ -11,6 +11,7 @@ from . import resources
 from .qt import QtGui
 from .qt import QtWidgets
 from .qt import enum_int
+from .qt import forget_when_destroyed
 
 
 def _shapes():
@@ -105,6 +106,7 @@ class TaskPlatePanel:
         self.objects = list(objects)
         shapes = _shapes()
         self.form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskPlateProperties"))
+        forget_when_destroyed(self.form)
         self.form.setWindowIcon(QtGui.QIcon(resources.icon("ShipMesh_SetPlateProperties")))
         self.form.cb_kind.addItems(list(shapes.OBJECT_KINDS))
         names = ", ".join(o.Label for o in self.objects[:6])
