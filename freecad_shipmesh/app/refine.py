@@ -353,9 +353,8 @@ def snap_strip_ends(splits, fraction, tol, given=None):
     (400 and 450 mm webs: 12.5 to 37.5 mm) go, as core.junctions does for webs given as
     strips. `given`: (a, b, normal) of the strip lines of webs given as strips and of the
     plates' sides (core.junctions.snap_targets: a flange's line 15 mm from a strip line), met
-    the same way. Webs in the order given; a line
-    already meeting another's end is left as it is. Returns one repair entry per moved line
-    end."""
+    the same way. Webs in the order given; a line already meeting another's end is left as it
+    is. Returns one repair entry per moved line end."""
     given = given if given is not None else (np.zeros((0, 3)),) * 3
     if not fraction or fraction <= 0 or not splits or len(splits) + len(given[0]) < 2:
         return []

@@ -112,14 +112,12 @@ def snap_targets(dictionary, tolerance=None):
     return tuple(np.concatenate(pair) for pair in zip(strips, edges))
 
 
-def _edge_arrays(dictionary, tol, exclude=(), covered=None):
+def _edge_arrays(dictionary, tol, exclude, covered):
     """([(side, plate id)], (a, b, normal)) of every side of every plane plate, leaving out
-    the sides in
-    `exclude` (the strip lines, met as such) and the strips a web given whole covers (the
-    refinement draws that web's lines from them, and snaps them itself). Normals by corner
-    count at once (a call per plate cost 0.15 s at 2,000 plates)."""
+    the sides in `exclude` (the strip lines, met as such) and the strips in `covered` (a web
+    given whole covers them: the refinement draws that web's lines, and snaps them itself).
+    Normals by corner count at once (a call per plate cost 0.15 s at 2,000 plates)."""
     points = dictionary.points
-    covered = _strips(dictionary, tol)[2] if covered is None else covered
     by_count = collections.defaultdict(list)
     for p in dictionary.plates.values():
         if (p.id not in covered and len(p.corners) >= 3
@@ -152,15 +150,10 @@ def _line_arrays(points, normal, shared):
     return lines, (a, b, np.array([normal[shared[e][0]] for e in lines]).reshape(-1, 3))
 
 
-def _strip_edges(dictionary, tol):
-    """({strip id: unit normal}, {frozenset of 2 point ids: [the 2 strips sharing that side]})
-    of the web strips not covered by a web given whole."""
-    normal, shared, _ = _strips(dictionary, tol)
-    return normal, shared
-
-
 def _strips(dictionary, tol):
-    """_strip_edges, and the ids of the strips a web given whole covers."""
+    """({strip id: unit normal}, {frozenset of 2 point ids: [the 2 strips sharing that side]},
+    {ids of the strips a web given whole covers}): the first two of the web strips not so
+    covered."""
     points = dictionary.points
     strips = [p for p in dictionary.plates.values()
               if p.strip_of is not None and len(p.corners) == 4

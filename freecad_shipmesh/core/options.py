@@ -171,8 +171,8 @@ class MeshOptions:
         "an opening's corner arcs of a radius below this many minimum sizes are meshed as "
         "sharp corners (core.corners: below 1 / (3 sqrt 2) = 0.2357 their one chord breaks "
         "the class edge ratio beside an element of the minimum size; 0: off)")
-    # corpus CI seeds: mean lambda 91.41 -> 91.61 at 0.2357 (12 better, 9 same, none worse);
-    # 0.5: 91.76 but seed 15 -0.27
+    # corpus CI seeds: mean lambda 91.41 -> 91.57 at 0.2357 (10 better, 11 same, none worse);
+    # 0.25: 91.61; 0.5: 91.76 but seed 15 -0.27
     # G1: 12 corners and 8 line ends, lambda 97.5 -> 98.4, tau 2.4 -> 1.8 (0.25: 97.9; 0.5:
     # 98.0, tau 1.5, with corners only); two whole webs, 450 and 400 mm, at a corner: 94.4 -> 99.4
     align_junctions: bool = _option(

@@ -33,14 +33,14 @@ def forget_when_destroyed(form):
 
     module = "shiboken6" if QtCore.qVersion().startswith("6") else "shiboken2"
     try:
-        shiboken = importlib.import_module(module)
+        invalidate_wrapper = importlib.import_module(module).invalidate
     except ImportError:
-        shiboken = None
-    wrappers = [form] + list(form.findChildren(QtCore.QObject))
+        invalidate_wrapper = None
+    wrappers = [form] + list(form.findChildren(QtCore.QObject)) if invalidate_wrapper else []
 
     def invalidate(*_):
-        for wrapper in wrappers if shiboken is not None else ():
-            shiboken.invalidate(wrapper)
+        for wrapper in wrappers:
+            invalidate_wrapper(wrapper)
         wrappers.clear()
         QtCore.QTimer.singleShot(0, gc.collect)
 
