@@ -751,8 +751,9 @@ def _corner_points(snapshot, known):
     return xyz[np.searchsorted(tags, quads)], xyz[np.searchsorted(tags, tris)]
 
 
-def surface_scores(shots, known):
-    """{surface: surface_score} of several snapshots, their elements measured at once."""
+def surface_scores(shots, known, defects=None):
+    """{surface: surface_score} of several snapshots, their elements measured at once; with a
+    dict as `defects`, each surface's count of non-conforming elements is put in it too."""
     from . import quality
 
     surfaces = list(shots)
@@ -760,6 +761,7 @@ def surface_scores(shots, known):
         return {}
     points = [_corner_points(shots[s], known) for s in surfaces]
     score = np.zeros(len(surfaces))
+    bad = np.zeros(len(surfaces))
     for k, (metrics, limit, width, weight) in enumerate((
             (quality.quad_metrics, quality.CS_QUAD_RATIO, 4, 0.0),
             (quality.triangle_metrics, quality.CS_TRIANGLE_RATIO, 3, 0.3))):
@@ -777,7 +779,15 @@ def surface_scores(shots, known):
                                                    & (angles < quality.REGULAR_MAX_ANGLE), axis=1)
         score += np.bincount(owner, weights=(~good) + weight + irregular,
                              minlength=len(surfaces))
+        bad += np.bincount(owner, weights=~good, minlength=len(surfaces))
+    if defects is not None:
+        defects.update(zip(surfaces, bad.astype(int).tolist()))
     return dict(zip(surfaces, score.tolist()))
+
+
+def _element_count(snapshot):
+    """The number of elements of a _snapshot."""
+    return len(snapshot[2]) + len(snapshot[3])
 
 
 def _snapshot(s):
@@ -847,11 +857,30 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
     _generate_part(part, shown, first, optimize, model)
     done = {s: _snapshot(s) for s in part}
     scores = surface_scores({s: done[s] for s in part if s not in mapped}, known)
+    variants = ([(None, other)] if other is not None else []) + list(EXPLORED_VARIANTS)
+
+    def asks(s, variant):
+        return scores[s] >= RETRY_SCORE and (variant[0] is None or s in explore
+                                             or scores[s] >= EXPLORE_SCORE)
+
+    tried, kept = _opinions(list(scores), variants, asks, model, shown, known, optimize, done,
+                            scores)
+    gmsh.model.mesh.clear([(2, s) for s in part])
+    return done, tried, kept
+
+
+def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, scores,
+              defects=None):
+    """Mesh again, with each (algorithm, recombination) of `variants` in turn (algorithm None:
+    the surface's own), those of `surfaces` that `asks(surface, variant)` says still want it,
+    and keep for each the mesh that scores least: `done` (snapshots), `scores` and `defects`
+    (non-conforming elements) are updated. A variant that fails leaves the meshes standing.
+    Returns (meshings, meshes kept)."""
     tried = kept = 0
-    variants = [(None, other)] if other is not None else []
-    for algorithm, recombination in variants + list(EXPLORED_VARIANTS):
-        retry = [s for s, score in scores.items() if score >= RETRY_SCORE
-                 and (algorithm is None or s in explore or score >= EXPLORE_SCORE)]
+    default = int(gmsh.option.getNumber("Mesh.Algorithm"))
+    for variant in variants:
+        algorithm, recombination = variant
+        retry = [s for s in surfaces if asks(s, variant)]
         if not retry:
             continue
         gmsh.model.mesh.clear([(2, s) for s in retry])
@@ -863,16 +892,59 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
             continue  # (_generate_part cleared what it had meshed)
         finally:
             for s in retry if algorithm is not None else ():
-                gmsh.model.mesh.setAlgorithm(2, s, int(gmsh.option.getNumber("Mesh.Algorithm")))
+                gmsh.model.mesh.setAlgorithm(2, s, default)
         tried += len(retry)
         again = {s: _snapshot(s) for s in retry}
-        for s, score in surface_scores(again, known).items():
-            if score < scores[s]:
+        found = {}
+        for s, score in surface_scores(again, known, found).items():
+            if score < scores[s] if defects is None else (found[s], score) < (defects[s],
+                                                                            scores[s]):
                 done[s], scores[s] = again[s], score
+                if defects is not None:
+                    defects[s] = found[s]
                 kept += 1
         gmsh.model.mesh.clear([(2, s) for s in retry])
-    gmsh.model.mesh.clear([(2, s) for s in part])
-    return done, tried, kept
+    return tried, kept
+
+
+def poor_opinions(snapshots, faces, model, shown, known, optimize, workers):
+    """The meshes of the poor faces among `faces` (scoring EXPLORE_SCORE or more, POOR_SHARE
+    of their elements or more non-conforming: a free face round an opening in a narrow band)
+    meshed again with each of POOR_VARIANTS, in one pass over the whole model after its parts
+    (a generate(2) call costs Gmsh's work on the whole model: a call per part and variant cost
+    the 2,000-plate corpus model 4.6 s for 520 faces). Updates `snapshots` with the meshes
+    that scored less; returns (poor faces, meshings, meshes kept)."""
+    defects = {}
+    scores = surface_scores({s: snapshots[s] for s in faces}, known, defects)
+
+    def asks(s, variant=None):
+        return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(
+            snapshots[s])
+
+    poor = sorted(s for s in faces if asks(s))
+    if not poor or not POOR_VARIANTS:
+        return 0, 0, 0
+    shares, load = [[] for _ in range(max(1, workers))], [0] * max(1, workers)
+    for s in sorted(poor, key=lambda s: (-_element_count(snapshots[s]), s)):
+        w = min(range(len(shares)), key=lambda w: (load[w], w))
+        shares[w].append(s)
+        load[w] += _element_count(snapshots[s])
+    shares = [share for share in shares if share]
+
+    def work(k):
+        done = {s: snapshots[s] for s in shares[k]}
+        tried, kept = _opinions(shares[k], POOR_VARIANTS, asks, model, shown, known, optimize,
+                                done, scores, defects)
+        return {s: done[s] for s in shares[k]}, tried, kept
+
+    results, _ = forked.run_tasks(work, workers=len(shares),
+                                  shares=[[k] for k in range(len(shares))])
+    tried = kept = 0
+    for k in range(len(shares)):
+        snapshots.update(results[k][0])
+        tried += results[k][1]
+        kept += results[k][2]
+    return len(poor), tried, kept
 
 
 MAPPED_TIME = 0.02  # meshing time of a mapped element, in free elements (a free face's count
@@ -888,6 +960,10 @@ EXPLORED_VARIANTS = (("frontal", 1),)  # (algorithm, recombination: Blossom) tri
 # copied many times) and on faces still scoring EXPLORE_SCORE. Frontal alone does what Frontal
 # and Delaunay did (W1 lambda 97.84 against 97.92, G1 98.63 both, the sample 80.0 against 79.8,
 # corpus seeds 0 and 17 within 0.5) at half the meshings
+POOR_VARIANTS = (("meshadapt", 1), ("meshadapt", 0), ("delaunay", 1))  # tried in turn on
+# the poor faces after every part is meshed (poor_opinions): recombination 1 Blossom, 0 simple
+POOR_SHARE = 0.05  # of a face's elements non-conforming, and POOR_DEFECTS at least, make it poor
+POOR_DEFECTS = 6
 EXPLORE_CLASS = 8
 EXPLORE_SCORE = 6.0  # a free face scoring this much after both recombinations (six
 # non-conforming elements, or triangles and irregular quads to match) is meshed with
@@ -988,6 +1064,11 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         snapshots.update(results[k][0])
         tried += results[k][1]
         kept += results[k][2]
+    t_poor, poor = time.perf_counter(), (0, 0, 0)
+    if options.poor_faces:
+        poor = poor_opinions(snapshots, [s for s in snapshots if s not in mapped], model, shown,
+                             known, options.optimize, workers)
+    t_poor = time.perf_counter() - t_poor
     copies = 0
     for group in groups:
         meshed = group[:CONGRUENT_CANDIDATES]
@@ -1002,7 +1083,9 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "mapped_at_once": len(first),
                        "time_mapped_at_once": t_grids, "parts": len(parts), "tried": tried,
-                       "kept": kept, "failed_processes": failed, "congruent_classes": len(groups),
+                       "kept": kept, "poor_faces": poor[0], "poor_tried": poor[1],
+                       "poor_kept": poor[2], "time_poor": t_poor, "failed_processes": failed,
+                       "congruent_classes": len(groups),
                        "congruent_copies": copies, "congruent_not_meshed": len(copied)}
 
 

@@ -222,6 +222,11 @@ class MeshOptions:
         True, "--no-recombination-fallback", SWITCH,
         "remesh bad unstructured faces with the other recombination (Blossom <-> simple) and "
         "keep whichever measured better, face by face")
+    poor_faces: bool = _option(
+        True, "--no-poor-faces", SWITCH,
+        "mesh again, with MeshAdapt and Delaunay, the free faces still poor after the other "
+        "recombination and Frontal (6 non-conforming elements or more, one in 20 of theirs), "
+        "and keep the mesh with the fewest non-conforming elements (core.mesher.poor_opinions)")
     transfinite: bool = _option(
         True, "--no-transfinite", SWITCH,
         "mapped (structured) quads on 4-sided rectangular faces")

@@ -280,16 +280,39 @@ def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
     assert a["lambda"] >= b["lambda"] - 0.5
 
 
+def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_sample):
+    """The pass over the poor faces (6 non-conforming elements or more, one in 20 of theirs)
+    meshes them again with POOR_VARIANTS in forked processes and keeps, face by face, the mesh
+    with the fewest non-conforming elements: the whole mesh holds no more of them than without
+    the pass (fewer where a mesh was kept), and it still conforms (the kept meshes join the
+    rest on the shared 1D mesh, and congruent faces take copies of them)."""
+    dictionary, refined = small_sample
+    again, info = mesh(refined, processes=2)
+    plain, info_plain = mesh(refined, processes=2, poor_faces=False)
+    parts = info["parts"]
+    assert parts["poor_faces"] > 0 and parts["poor_tried"] >= parts["poor_faces"]
+    assert info_plain["parts"]["poor_faces"] == info_plain["parts"]["poor_tried"] == 0
+
+    def bad(result):
+        return np.count_nonzero(~quality.element_quality(result).conforming)
+
+    assert bad(again) <= bad(plain)
+    if parts["poor_kept"]:
+        assert bad(again) < bad(plain)
+    assert_conforming(again, dictionary, refined)
+
+
 def test_faces_copied_many_times_are_also_meshed_with_other_algorithms(small_sample,
                                                                        monkeypatch):
     """The candidates of a large class of congruent faces also try EXPLORED_VARIANTS: the
-    mesh is nowhere worse by the score that picks them (one part, so nothing else moves)."""
+    mesh is nowhere worse by the score that picks them (one part, so nothing else moves; no
+    pass over the poor faces, which picks by another rule)."""
     dictionary, refined = small_sample
     monkeypatch.setattr(mesher, "EXPLORE_CLASS", 2)
     monkeypatch.setattr(mesher, "PART_ELEMENTS", 10 ** 9)
-    explored, info = mesh(refined, processes=1)
+    explored, info = mesh(refined, processes=1, poor_faces=False)
     monkeypatch.setattr(mesher, "EXPLORED_VARIANTS", ())
-    plain, info_plain = mesh(refined, processes=1)
+    plain, info_plain = mesh(refined, processes=1, poor_faces=False)
     assert info["parts"]["parts"] == info_plain["parts"]["parts"] == 1
     assert info["parts"]["tried"] > info_plain["parts"]["tried"]
 
