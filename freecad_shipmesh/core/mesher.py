@@ -908,12 +908,13 @@ def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, sco
 
 
 def poor_opinions(snapshots, faces, model, shown, known, optimize, workers):
-    """The meshes of the poor faces among `faces` (scoring EXPLORE_SCORE or more, POOR_SHARE
-    of their elements or more non-conforming: a free face round an opening in a narrow band)
-    meshed again with each of POOR_VARIANTS, in one pass over the whole model after its parts
-    (a generate(2) call costs Gmsh's work on the whole model: a call per part and variant cost
-    the 2,000-plate corpus model 4.6 s for 520 faces). Updates `snapshots` with the meshes
-    that scored less; returns (poor faces, meshings, meshes kept)."""
+    """The poor faces among `faces` (POOR_DEFECTS non-conforming elements or more, and
+    POOR_SHARE of their elements: a free face round an opening in a narrow band) meshed again
+    with each of POOR_VARIANTS, in one pass over the whole model after its parts, on `workers`
+    processes (a generate(2) call costs Gmsh's work on the whole model: done part by part, the
+    2,000-plate corpus model took 71 calls). `snapshots` takes, face by face, the mesh with
+    the fewest non-conforming elements (the score breaks ties); returns (poor faces,
+    meshings, meshes kept)."""
     defects = {}
     scores = surface_scores({s: snapshots[s] for s in faces}, known, defects)
 
@@ -1069,6 +1070,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         poor = poor_opinions(snapshots, [s for s in snapshots if s not in mapped], model, shown,
                              known, options.optimize, workers)
     t_poor = time.perf_counter() - t_poor
+    if poor[0]:
+        say(1.0, "{} poor faces meshed again, {} better".format(poor[0], poor[2]))
     copies = 0
     for group in groups:
         meshed = group[:CONGRUENT_CANDIDATES]
