@@ -434,6 +434,7 @@ class TaskMeshPanel:
         self.run = None
         self.workdir = None
         self.result = None
+        self._scroll_area = None  # show_defects: the task view's scroll area, kept
         self.sources = []
         self.options_used = None
         self.outdir = None
@@ -801,6 +802,7 @@ class TaskMeshPanel:
             area = area.parentWidget()
         if area is not None:
             area.ensureWidgetVisible(self.form.gb_defects, 0, 0)
+            self._scroll_area = area  # its wrapper, dropped, takes the form's wrapper with it
         return area
 
     def _defect_chosen(self):
