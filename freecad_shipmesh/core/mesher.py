@@ -925,12 +925,8 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers):
     poor = sorted(s for s in faces if asks(s))
     if not poor or not POOR_VARIANTS:
         return 0, 0, 0
-    shares, load = [[] for _ in range(max(1, workers))], [0] * max(1, workers)
-    for s in sorted(poor, key=lambda s: (-_element_count(snapshots[s]), s)):
-        w = min(range(len(shares)), key=lambda w: (load[w], w))
-        shares[w].append(s)
-        load[w] += _element_count(snapshots[s])
-    shares = [share for share in shares if share]
+    shares = [share for share in _deal(poor, {s: _element_count(snapshots[s]) for s in poor},
+                                       workers) if share]
 
     def work(k):
         done = {s: snapshots[s] for s in shares[k]}
@@ -1008,12 +1004,18 @@ def partition(model, mapped, seg, workers, surfaces=None, explore=(), part_eleme
         if b > a:
             parts.append(surfaces[a:b])
             cost.append(float(sum(time_[a:b])))
-    shares, load = [[] for _ in range(workers)], [0.0] * workers
-    for k in sorted(range(len(parts)), key=lambda k: (-cost[k], k)):
-        w = min(range(workers), key=lambda w: (load[w], w))
-        shares[w].append(k)
-        load[w] += cost[k]
-    return parts, shares
+    return parts, _deal(range(len(parts)), dict(enumerate(cost)), workers)
+
+
+def _deal(items, cost, workers):
+    """One list of `items` per worker: the costliest first, each to the least loaded worker
+    (ties by item, then worker), so the shares do not depend on timing."""
+    shares, load = [[] for _ in range(max(1, workers))], [0.0] * max(1, workers)
+    for item in sorted(items, key=lambda item: (-cost[item], item)):
+        w = min(range(len(shares)), key=lambda w: (load[w], w))
+        shares[w].append(item)
+        load[w] += cost[item]
+    return shares
 
 
 def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
