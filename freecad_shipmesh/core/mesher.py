@@ -23,6 +23,7 @@ import gmsh
 
 from . import congruent
 from . import forked
+from . import relocation
 from . import sizing
 from . import zone_boxes
 from .alignment import ALIGN_MAX_SKEW
@@ -1084,6 +1085,11 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                 snapshots[member.face] = congruent.Copy(best, member).snapshot(
                     snapshots[best.face])
                 copies += 1
+    t_relocated, relocated = time.perf_counter(), 0
+    if options.node_relocation:
+        relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
+                                   known)
+    t_relocated = time.perf_counter() - t_relocated
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "mapped_at_once": len(first),
@@ -1091,7 +1097,43 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                        "kept": kept, "poor_faces": poor[0], "poor_tried": poor[1],
                        "poor_kept": poor[2], "time_poor": t_poor, "failed_processes": failed,
                        "congruent_classes": len(groups),
-                       "congruent_copies": copies, "congruent_not_meshed": len(copied)}
+                       "congruent_copies": copies, "congruent_not_meshed": len(copied),
+                       "relocated_nodes": relocated, "time_relocation": t_relocated}
+
+
+def relocate_nodes(model, snapshots, surfaces, known):
+    """Move the inner nodes of the planar ones of `surfaces` toward the class limits
+    (core.relocation), all at once: each snapshot's inner coordinates are replaced. Boundary
+    nodes (`known`: the 1D mesh's sorted tags and coordinates) stay. Returns the moves made."""
+    chosen = [s for s in surfaces if len(snapshots[s][0]) and gmsh.model.getType(2, s) == "Plane"]
+    if not chosen:
+        return 0
+    coordinates, blocks, starts = [known[1]], [], []
+    start = len(known[0])
+    for s in chosen:
+        tags, inner_xyz, quads, tris = snapshots[s]
+        order = np.argsort(tags)
+
+        def index(conn, tags=tags, order=order, start=start):
+            flat = conn.ravel()
+            at = order[np.clip(np.searchsorted(tags, flat, sorter=order), 0, len(order) - 1)]
+            inner = tags[at] == flat
+            on_curve = np.clip(np.searchsorted(known[0], flat), 0, len(known[0]) - 1)
+            return np.where(inner, start + at, on_curve).reshape(conn.shape)
+
+        blocks.append(np.vstack([index(quads), np.column_stack(
+            [index(tris), np.full(len(tris), -1, dtype=np.int64)])]))
+        coordinates.append(inner_xyz)
+        starts.append(start)
+        start += len(tags)
+    points = np.vstack(coordinates)
+    movable = np.zeros(len(points), dtype=bool)
+    movable[len(known[0]):] = True
+    moved, moves = relocation.relocate(points, np.vstack(blocks), movable, IRREGULAR_WEIGHT)
+    for s, first in zip(chosen, starts):
+        tags, _, quads, tris = snapshots[s]
+        snapshots[s] = (tags, moved[first:first + len(tags)], quads, tris)
+    return moves
 
 
 CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the best is copied

@@ -227,6 +227,11 @@ class MeshOptions:
         "mesh again, with MeshAdapt and Delaunay, the free faces still poor after the other "
         "recombination and Frontal (6 non-conforming elements or more, one in 20 of theirs), "
         "and keep the mesh with the fewest non-conforming elements (core.mesher.poor_opinions)")
+    node_relocation: bool = _option(
+        True, "--no-node-relocation", SWITCH,
+        "move the inner nodes of non-conforming elements of free planar faces, one at a time, "
+        "to where their elements best meet the class limits (angles 45-135 degrees, edge "
+        "ratio) (core.relocation)")
     transfinite: bool = _option(
         True, "--no-transfinite", SWITCH,
         "mapped (structured) quads on 4-sided rectangular faces")

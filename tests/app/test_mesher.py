@@ -302,6 +302,27 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
     assert_conforming(again, dictionary, refined)
 
 
+def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
+    """Relocation (core.relocation, after every face is meshed) moves inner nodes of free
+    planar faces only: the same elements on the same node numbers, the nodes of the 1D mesh
+    where they were, fewer non-conforming elements, and a mesh that still conforms."""
+    dictionary, refined = small_sample
+    moved, info = mesh(refined, processes=2)
+    plain, info_plain = mesh(refined, processes=2, node_relocation=False)
+    assert info["parts"]["relocated_nodes"] > 0 == info_plain["parts"]["relocated_nodes"]
+    for name in ("quads", "triangles", "beams", "curve_edges"):
+        assert np.array_equal(getattr(moved, name), getattr(plain, name)), name
+    on_curves = np.unique(plain.curve_edges)
+    assert np.array_equal(moved.nodes[on_curves], plain.nodes[on_curves])
+    assert np.count_nonzero(np.any(moved.nodes != plain.nodes, axis=1)) > 0
+
+    def bad(result):
+        return np.count_nonzero(~quality.element_quality(result).conforming)
+
+    assert bad(moved) < bad(plain)
+    assert_conforming(moved, dictionary, refined)
+
+
 def test_faces_copied_many_times_are_also_meshed_with_other_algorithms(small_sample,
                                                                        monkeypatch):
     """The candidates of a large class of congruent faces also try EXPLORED_VARIANTS: the

@@ -1,0 +1,213 @@
+"""Inner nodes of a free mesh moved toward the class limits (node relocation).
+
+Gmsh's smoothing moves nodes toward the mean of their neighbours; its optimisers work on the
+Jacobian (SICN). Neither looks at the class limits (corner angles 45 to 135 degrees, an edge ratio
+of 1/3 for quads and 1/5 for triangles, DOMAIN.md): after them, 92 % of the non-conforming
+elements of the bundled sample still have a node that is free to move, and most are one bad
+angle at it. Here each such node tries a few places (toward the corner that would make each of
+its elements a parallelogram or an equilateral triangle, toward the mean of its neighbours'
+edges, half way to either) and takes the one whose elements score best: non-conforming elements
+first, irregular quads at a tenth (the mesher's own face score), the smallest class margin
+breaking ties; it never folds an element nor makes a degenerate triangle. Nodes that would move
+at once and share an element take turns (the larger gain first), so every accepted move is
+measured on the mesh it changes. Topology, element counts and boundary nodes stay as they are.
+
+Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the nodes of every
+free planar face at once. docs/SIZING.md section 8 gives the measurements.
+"""
+
+import numpy as np
+
+from . import quality
+
+RELOCATION_SWEEPS = 12  # rounds of moves; each moves an independent set of nodes
+FOLD_WEIGHT = 1000.0  # a folded element (a corner at 180 degrees or more) is never made
+DEGENERATE_WEIGHT = 10.0  # nor a degenerate triangle (the report's sign of a geometry error)
+DEGENERATE_ANGLE, DEGENERATE_RATIO = 20.0, 0.1  # as MeshOptions' defaults (core.quality)
+
+
+def _measures(points, is_quad, irregular_weight):
+    """Per element of (E, 4, 3) corner points (a triangle's 4th ignored): its score (1 if
+    non-conforming, irregular_weight if an irregular quad, plus the fold and degenerate
+    penalties) and its class margin (>= 0 where it conforms: the distance to the nearest limit
+    as a fraction of it)."""
+    score = np.zeros(len(points))
+    margin = np.full(len(points), np.inf)
+    for quads, width, ratio_limit in ((True, 4, quality.CS_QUAD_RATIO),
+                                      (False, 3, quality.CS_TRIANGLE_RATIO)):
+        pick = is_quad if quads else ~is_quad
+        if not pick.any():
+            continue
+        corners = points[pick][:, :width].reshape(-1, 3)
+        metrics = quality.quad_metrics if quads else quality.triangle_metrics
+        angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
+        low, high = angles.min(axis=1), angles.max(axis=1)
+        ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
+        eps = quality.LIMIT_EPS
+        good = ((low >= quality.CS_MIN_ANGLE - eps) & (high <= quality.CS_MAX_ANGLE + eps)
+                & (ratio >= ratio_limit - eps))
+        s = (~good).astype(float) + FOLD_WEIGHT * ((high >= 180.0) | (low <= 0.0))
+        if quads:
+            s += irregular_weight * ~((low > quality.REGULAR_MIN_ANGLE)
+                                      & (high < quality.REGULAR_MAX_ANGLE))
+        else:
+            s += DEGENERATE_WEIGHT * ((low < DEGENERATE_ANGLE) | (ratio < DEGENERATE_RATIO))
+        score[pick] = s
+        margin[pick] = np.minimum.reduce([(low - quality.CS_MIN_ANGLE) / quality.CS_MIN_ANGLE,
+                                          (quality.CS_MAX_ANGLE - high) / quality.CS_MIN_ANGLE,
+                                          (ratio - ratio_limit) / ratio_limit])
+    return score, margin
+
+
+def _ideal_corners(nodes, n, before, after, opposite):
+    """Where node n would make each of its elements regular: a quad's corner completing the
+    parallelogram of the other three, a triangle's apex of the equilateral triangle on the
+    opposite edge (on n's side of it)."""
+    p, q = nodes[before], nodes[after]
+    ideal = p + q - nodes[np.maximum(opposite, 0)]
+    tri = opposite < 0
+    if tri.any():
+        middle, edge = 0.5 * (p[tri] + q[tri]), q[tri] - p[tri]
+        out = nodes[n[tri]] - middle
+        out -= edge * (np.einsum("ij,ij->i", out, edge)
+                       / np.maximum(np.einsum("ij,ij->i", edge, edge), 1e-300))[:, None]
+        out /= np.maximum(np.linalg.norm(out, axis=1), 1e-300)[:, None]
+        ideal[tri] = middle + out * (0.5 * np.sqrt(3.0)) * np.linalg.norm(edge, axis=1)[:, None]
+    return ideal
+
+
+def _places(nodes, here, slot, n, before, after, opposite, worst, count):
+    """Candidate places (C, M, 3) for M nodes at `here`: where they stand; a quarter, half,
+    three quarters and all the way toward the mean of their elements' ideal corners, and toward
+    the ideal corner of their worst element; toward the mean of their edges' midpoints; and a
+    step of 0.3 and 0.1 mean edge lengths in 8 directions of their plane (a pattern search:
+    the ideal corners alone leave nodes a bad angle off where no element's ideal fixes it)."""
+    own = _ideal_corners(nodes, n, before, after, opposite)
+    ideal = np.zeros_like(here)
+    np.add.at(ideal, slot, own)
+    ideal /= count
+    worst_ideal = here.copy()
+    worst_ideal[slot[worst]] = own[worst]
+    mean = np.zeros_like(here)
+    np.add.at(mean, slot, 0.5 * (nodes[before] + nodes[after]))
+    mean /= count
+    places = [here]
+    for target, steps in ((ideal, STEPS), (worst_ideal, STEPS), (mean, LAPLACE_STEPS)):
+        places += [here + t * (target - here) for t in steps]
+    first = np.zeros(len(here), dtype=np.int64)
+    first[slot[::-1]] = np.arange(len(slot))[::-1]
+    along = nodes[after[first]] - here
+    normal = np.cross(along, nodes[before[first]] - here)
+    along /= np.maximum(np.linalg.norm(along, axis=1), 1e-300)[:, None]
+    normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    across = np.cross(normal, along)
+    length = np.bincount(slot, weights=np.linalg.norm(nodes[after] - nodes[n], axis=1),
+                         minlength=len(here)) / count[:, 0]
+    for step in PATTERN_STEPS:
+        for angle in np.arange(PATTERN_DIRECTIONS) * (2.0 * np.pi / PATTERN_DIRECTIONS):
+            places.append(here + (step * length)[:, None] * (np.cos(angle) * along
+                                                             + np.sin(angle) * across))
+    return np.stack(places)
+
+
+def _tried(patch, is_quad, corner, slot, places, irregular_weight):
+    """Scores and smallest margins (C, M) of the M nodes' patches with each node at each of
+    the C places in turn: `patch` (P, 4, 3) the points of the elements of the nodes' incidences
+    (corner: the node's corner in it, slot: the node), measured in as few calls as memory
+    allows (small arrays cost numpy's overhead per call, not per element)."""
+    count, m = len(places), places.shape[1]
+    scores = np.zeros(count * m)
+    margins = np.full(count * m, np.inf)
+    chunk = max(1, EVALUATIONS // max(len(patch), 1))
+    rows = np.arange(len(patch))
+    for first in range(0, count, chunk):
+        last = min(count, first + chunk)
+        moved = np.repeat(patch[None], last - first, axis=0)
+        moved[:, rows, corner] = places[first:last][:, slot]
+        moved[:, ~is_quad, 3] = moved[:, ~is_quad, 0]
+        s, margin = _measures(moved.reshape(-1, 4, 3), np.tile(is_quad, last - first),
+                              irregular_weight)
+        at = (np.arange(first, last)[:, None] * m + slot[None, :]).ravel()
+        scores += np.bincount(at, weights=s, minlength=count * m)
+        np.minimum.at(margins, at, margin)
+    return scores.reshape(count, m), margins.reshape(count, m)
+
+
+EVALUATIONS = 200000  # element measurements per call of _tried's (about 40 MB of points)
+STEPS = (0.25, 0.5, 0.75, 1.0)  # fractions of the way toward an ideal corner tried
+LAPLACE_STEPS = (0.25, 0.5, 1.0)  # ... and toward the mean of the edges' midpoints
+PATTERN_STEPS = (0.3, 0.1)  # mean edge lengths of the pattern search's steps
+PATTERN_DIRECTIONS = 8
+
+
+def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS):
+    """New coordinates (N, 3) for `nodes` (N, 3): `elements` (E, 4) node indices, a
+    triangle's 4th -1; `movable` (N,) marks the nodes that may move (the inner nodes of planar
+    faces: every place tried lies in the plane of the node's elements). The nodes of
+    non-conforming elements and of the elements around them try _places; a node whose
+    elements did not change since it last found nothing better is not tried again. Returns
+    (coordinates, moves)."""
+    nodes = np.array(nodes, dtype=float)
+    elements = np.asarray(elements, dtype=np.int64)
+    is_quad = elements[:, 3] >= 0
+    width = np.where(is_quad, 4, 3)
+    element, corner = np.nonzero(elements >= 0)
+    every = elements[element, corner]  # the node of each (element, corner)
+    keep = movable[every]
+    element, corner, node = element[keep], corner[keep], every[keep]
+    w = width[element]
+    before = elements[element, (corner - 1) % w]
+    after = elements[element, (corner + 1) % w]
+    opposite = np.where(w == 4, elements[element, (corner + 2) % 4], -1)
+    safe = np.maximum(elements, 0)
+    present = elements >= 0
+    fresh = np.ones(len(nodes), dtype=bool)  # elements changed since the node was last tried
+    moves = 0
+    for _ in range(sweeps):
+        points = nodes[safe]
+        points[~is_quad, 3] = points[~is_quad, 0]
+        score, _ = _measures(points, is_quad, irregular_weight)
+        near = np.zeros(len(nodes), dtype=bool)
+        near[elements[score >= 1.0][present[score >= 1.0]]] = True
+        around = (near[safe] & present).any(axis=1)
+        near[elements[around][present[around]]] = True
+        at = near[node] & fresh[node]
+        if not at.any():
+            break
+        e, k, n = element[at], corner[at], node[at]
+        owners, slot = np.unique(n, return_inverse=True)
+        count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
+        _, margin_now = _measures(points[e], is_quad[e], irregular_weight)
+        lowest = np.full(len(owners), np.inf)
+        np.minimum.at(lowest, slot, margin_now)
+        places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
+                         margin_now <= lowest[slot], count)
+        scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight)
+        columns = np.arange(len(owners))
+        best = np.zeros(len(owners), dtype=np.int64)
+        for j in range(1, len(places)):
+            b_score, b_margin = scores[best, columns], margins[best, columns]
+            better = (scores[j] < b_score - 1e-9) | ((np.abs(scores[j] - b_score) <= 1e-9)
+                                                     & (margins[j] > b_margin + 1e-6))
+            best[better] = j
+        fresh[owners] = False
+        want = best > 0
+        if not want.any():
+            break
+        gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
+            margins[best, columns] - margins[0], 1.0)
+        # an independent set: a node moves if its gain beats that of every other node of its
+        # elements that wants to move (ties by index), so each move is measured as it lands
+        priority = np.full(len(nodes), -np.inf)
+        priority[owners[want]] = gain[want] + 1e-12 * owners[want] / max(len(nodes), 1)
+        per_element = np.where(present, priority[safe], -np.inf).max(axis=1)
+        highest = np.full(len(nodes), -np.inf)
+        np.maximum.at(highest, every, per_element[np.nonzero(present)[0]])
+        go = want & (priority[owners] >= highest[owners])
+        nodes[owners[go]] = places[best[go], columns[go]]
+        moves += int(go.sum())
+        touched = np.zeros(len(nodes), dtype=bool)
+        touched[owners[go]] = True
+        changed = (touched[safe] & present).any(axis=1)
+        fresh[elements[changed][present[changed]]] = True
+    return nodes, moves

@@ -1,0 +1,104 @@
+"""core.relocation: inner nodes moved toward the class limits, on small planar meshes built here."""
+
+import numpy as np
+import pytest
+
+from freecad_shipmesh.core import quality
+from freecad_shipmesh.core import relocation
+
+
+def grid(n=5, size=100.0):
+    """An n x n grid of square quads in z = 0: (nodes, elements with a -1 column, inner mask)."""
+    u, v = np.meshgrid(np.arange(n + 1) * size, np.arange(n + 1) * size, indexing="ij")
+    nodes = np.column_stack([u.ravel(), v.ravel(), np.zeros(u.size)])
+    at = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    quads = np.column_stack([at[:-1, :-1].ravel(), at[1:, :-1].ravel(), at[1:, 1:].ravel(),
+                             at[:-1, 1:].ravel()])
+    inner = np.zeros(len(nodes), dtype=bool)
+    inner[at[1:-1, 1:-1].ravel()] = True
+    return nodes, np.column_stack([quads, np.full(len(quads), -1)])[:, :4], inner
+
+
+def measures(nodes, elements):
+    """(non-conforming count, folded count) of a mix of quads and triangles (-1 4th node)."""
+    is_quad = elements[:, 3] >= 0
+    bad = folded = 0
+    for pick, metrics, width, ratio_limit in (
+            (is_quad, quality.quad_metrics, 4, quality.CS_QUAD_RATIO),
+            (~is_quad, quality.triangle_metrics, 3, quality.CS_TRIANGLE_RATIO)):
+        if not pick.any():
+            continue
+        angles, lengths, _, _ = metrics(nodes, elements[pick][:, :width])
+        ratio = lengths.min(axis=1) / lengths.max(axis=1)
+        good = ((angles.min(axis=1) >= quality.CS_MIN_ANGLE - quality.LIMIT_EPS)
+                & (angles.max(axis=1) <= quality.CS_MAX_ANGLE + quality.LIMIT_EPS)
+                & (ratio >= ratio_limit - quality.LIMIT_EPS))
+        bad += int(np.count_nonzero(~good))
+        folded += int(np.count_nonzero(angles.max(axis=1) >= 180.0))
+    return bad, folded
+
+
+def test_a_node_pulled_into_a_bad_angle_goes_back_within_the_limits():
+    nodes, elements, inner = grid()
+    pulled = nodes.copy()
+    centre = int(np.flatnonzero(inner)[5])
+    pulled[centre, :2] += (70.0, 60.0)  # its four quads now hold angles far past 45-135
+    assert measures(pulled, elements)[0] >= 2
+    moved, moves = relocation.relocate(pulled, elements, inner)
+    assert moves >= 1
+    assert measures(moved, elements) == (0, 0)
+    assert np.array_equal(moved[~inner], nodes[~inner])  # the boundary stays
+    assert np.all(moved[:, 2] == 0.0)  # and every node in the plane
+
+
+def test_a_conforming_mesh_is_left_as_it_is():
+    nodes, elements, inner = grid()
+    moved, moves = relocation.relocate(nodes, elements, inner)
+    assert moves == 0
+    assert np.array_equal(moved, nodes)
+
+
+def test_nodes_that_may_not_move_stay_put():
+    nodes, elements, inner = grid()
+    pulled = nodes.copy()
+    centre = int(np.flatnonzero(inner)[5])
+    pulled[centre, :2] += (70.0, 60.0)
+    moved, moves = relocation.relocate(pulled, elements, np.zeros(len(nodes), dtype=bool))
+    assert moves == 0
+    assert np.array_equal(moved, pulled)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_shaken_mesh_in_a_tilted_plane_is_put_right_in_its_plane(seed):
+    """Inner nodes shaken by up to 45 % of the spacing (14 to 26 of 64 quads non-conforming,
+    some folded), the grid turned into a tilted plane far from the origin: every element
+    conforms again, none is folded, every node is still in the plane and the boundary where
+    it was."""
+    nodes, elements, inner = grid(8)
+    rng = np.random.default_rng(seed)
+    shaken = nodes.copy()
+    shaken[inner, :2] += rng.uniform(-45.0, 45.0, size=(int(inner.sum()), 2))
+    turn = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    tilted = shaken @ turn.T + (1e5, -3e4, 2e3)
+    before = measures(tilted, elements)
+    moved, _ = relocation.relocate(tilted, elements, inner)
+    assert before[0] >= 10
+    assert measures(moved, elements) == (0, 0)
+    normal = turn[:, 2]
+    assert np.allclose((moved - (1e5, -3e4, 2e3)) @ normal, 0.0, atol=1e-6)
+    assert np.array_equal(moved[~inner], tilted[~inner])
+
+
+def test_a_triangle_squeezed_flat_gets_back_its_angles():
+    """A fan of six triangles round one inner node, the node pushed near an edge: the
+    triangles there fall below 45 degrees, and the node's move restores them all."""
+    ring = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.arange(6) * np.pi / 3]) * 100.0
+    nodes = np.vstack([ring, [[0.0, 0.0, 0.0]]])
+    elements = np.array([[6, k, (k + 1) % 6, -1] for k in range(6)])
+    inner = np.zeros(7, dtype=bool)
+    inner[6] = True
+    pushed = nodes.copy()
+    pushed[6, :2] = (70.0, 35.0)
+    assert measures(pushed, elements)[0] >= 2
+    moved, _ = relocation.relocate(pushed, elements, inner)
+    assert measures(moved, elements) == (0, 0)
