@@ -1088,7 +1088,7 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     t_relocated, relocated = time.perf_counter(), 0
     if options.node_relocation:
         relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
-                                   known)
+                                   known, workers)
     t_relocated = time.perf_counter() - t_relocated
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
@@ -1101,16 +1101,35 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                        "relocated_nodes": relocated, "time_relocation": t_relocated}
 
 
-def relocate_nodes(model, snapshots, surfaces, known):
+def relocate_nodes(model, snapshots, surfaces, known, workers=1):
     """Move the inner nodes of the planar ones of `surfaces` toward the class limits
-    (core.relocation), all at once: each snapshot's inner coordinates are replaced. Boundary
-    nodes (`known`: the 1D mesh's sorted tags and coordinates) stay. Returns the moves made."""
+    (core.relocation), on `workers` processes (each its share of the faces: no inner node is
+    shared between faces and boundary nodes stay, so the shares move nothing in common and
+    give what one process would): each snapshot's inner coordinates are replaced. `known`: the
+    1D mesh's sorted tags and coordinates. Returns the moves made."""
     chosen = [s for s in surfaces if len(snapshots[s][0]) and gmsh.model.getType(2, s) == "Plane"]
     if not chosen:
         return 0
-    coordinates, blocks, starts = [known[1]], [], []
+    shares = [share for share in _deal(chosen, {s: _element_count(snapshots[s])
+                                                for s in chosen}, workers) if share]
+    results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known),
+                                  workers=len(shares), shares=[[k] for k in range(len(shares))])
+    moves = 0
+    for k in range(len(shares)):
+        moved, count = results[k]
+        for s, xyz in moved.items():
+            tags, _, quads, tris = snapshots[s]
+            snapshots[s] = (tags, xyz, quads, tris)
+        moves += count
+    return moves
+
+
+def _relocated(surfaces, snapshots, known):
+    """({surface: its inner nodes' new coordinates}, moves) of core.relocation on these
+    surfaces' snapshots at once (their elements on the 1D mesh's nodes and their own)."""
+    coordinates, blocks, starts, ranks = [known[1]], [], [], [known[0]]
     start = len(known[0])
-    for s in chosen:
+    for s in surfaces:
         tags, inner_xyz, quads, tris = snapshots[s]
         order = np.argsort(tags)
 
@@ -1124,16 +1143,16 @@ def relocate_nodes(model, snapshots, surfaces, known):
         blocks.append(np.vstack([index(quads), np.column_stack(
             [index(tris), np.full(len(tris), -1, dtype=np.int64)])]))
         coordinates.append(inner_xyz)
+        ranks.append(tags)
         starts.append(start)
         start += len(tags)
     points = np.vstack(coordinates)
     movable = np.zeros(len(points), dtype=bool)
     movable[len(known[0]):] = True
-    moved, moves = relocation.relocate(points, np.vstack(blocks), movable, IRREGULAR_WEIGHT)
-    for s, first in zip(chosen, starts):
-        tags, _, quads, tris = snapshots[s]
-        snapshots[s] = (tags, moved[first:first + len(tags)], quads, tris)
-    return moves
+    moved, moves = relocation.relocate(points, np.vstack(blocks), movable, IRREGULAR_WEIGHT,
+                                       rank=np.concatenate(ranks))
+    return {s: moved[first:first + len(snapshots[s][0])]
+            for s, first in zip(surfaces, starts)}, moves
 
 
 CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the best is copied

@@ -4,16 +4,17 @@ Gmsh's smoothing moves nodes toward the mean of their neighbours; its optimisers
 Jacobian (SICN). Neither looks at the class limits (corner angles 45 to 135 degrees, an edge ratio
 of 1/3 for quads and 1/5 for triangles, DOMAIN.md): after them, 92 % of the non-conforming
 elements of the bundled sample still have a node that is free to move, and most are one bad
-angle at it. Here each such node tries a few places (toward the corner that would make each of
-its elements a parallelogram or an equilateral triangle, toward the mean of its neighbours'
-edges, half way to either) and takes the one whose elements score best: non-conforming elements
-first, irregular quads at a tenth (the mesher's own face score), the smallest class margin
-breaking ties; it never folds an element nor makes a degenerate triangle. Nodes that would move
-at once and share an element take turns (the larger gain first), so every accepted move is
-measured on the mesh it changes. Topology, element counts and boundary nodes stay as they are.
+angle at it. Here each such node (and each node of the elements round them) tries a few dozen
+places (part of the way toward the corners that would make its elements parallelograms or
+equilateral triangles, toward its edges' midpoints, and a small pattern search in its plane)
+and takes the one whose elements score best: non-conforming elements first, irregular quads
+at a tenth (the mesher's own face score), the smallest class margin breaking ties; it never
+folds an element nor makes a degenerate triangle. Nodes that would move at once and share an
+element take turns (the larger gain first), so every accepted move is measured on the mesh it
+changes. Topology, element counts and boundary nodes stay as they are.
 
 Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the nodes of every
-free planar face at once. docs/SIZING.md section 8 gives the measurements.
+free planar face at once. docs/SIZING.md section 10 gives the measurements.
 """
 
 import numpy as np
@@ -24,6 +25,30 @@ RELOCATION_SWEEPS = 12  # rounds of moves; each moves an independent set of node
 FOLD_WEIGHT = 1000.0  # a folded element (a corner at 180 degrees or more) is never made
 DEGENERATE_WEIGHT = 10.0  # nor a degenerate triangle (the report's sign of a geometry error)
 DEGENERATE_ANGLE, DEGENERATE_RATIO = 20.0, 0.1  # as MeshOptions' defaults (core.quality)
+
+
+def _cross(a, b):
+    """a x b over the last axis (numpy's cross costs several times this on small arrays)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _angles_and_ratio(points):
+    """Corner angles (deg, 0-360: signed against the normal of the first three corners, as
+    core.quality measures them, so a reflex corner exceeds 180) and the shortest / longest
+    edge of (P, k, 3) elements."""
+    e1 = np.roll(points, -1, axis=1) - points
+    e2 = np.roll(points, 1, axis=1) - points
+    normal = _cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    corner = _cross(e1, e2)
+    side = np.einsum("pkc,pc->pk", corner, normal)
+    size = np.sqrt(np.einsum("pkc,pkc->pk", corner, corner))
+    sine = np.where(side < 0.0, -size, size) * (np.einsum("pc,pc->p", normal, normal) > 0)[:, None]
+    angle = np.degrees(np.arctan2(sine, np.einsum("pkc,pkc->pk", e1, e2)))
+    angle = np.where(angle < 0.0, angle + 360.0, angle)
+    lengths = np.sqrt(np.einsum("pkc,pkc->pk", e1, e1))
+    return angle, lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
 
 
 def _measures(points, is_quad, irregular_weight):
@@ -38,11 +63,8 @@ def _measures(points, is_quad, irregular_weight):
         pick = is_quad if quads else ~is_quad
         if not pick.any():
             continue
-        corners = points[pick][:, :width].reshape(-1, 3)
-        metrics = quality.quad_metrics if quads else quality.triangle_metrics
-        angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
+        angles, ratio = _angles_and_ratio(points[pick][:, :width])
         low, high = angles.min(axis=1), angles.max(axis=1)
-        ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
         eps = quality.LIMIT_EPS
         good = ((low >= quality.CS_MIN_ANGLE - eps) & (high <= quality.CS_MAX_ANGLE + eps)
                 & (ratio >= ratio_limit - eps))
@@ -77,11 +99,12 @@ def _ideal_corners(nodes, n, before, after, opposite):
 
 
 def _places(nodes, here, slot, n, before, after, opposite, worst, count):
-    """Candidate places (C, M, 3) for M nodes at `here`: where they stand; a quarter, half,
-    three quarters and all the way toward the mean of their elements' ideal corners, and toward
-    the ideal corner of their worst element; toward the mean of their edges' midpoints; and a
-    step of 0.3 and 0.1 mean edge lengths in 8 directions of their plane (a pattern search:
-    the ideal corners alone leave nodes a bad angle off where no element's ideal fixes it)."""
+    """Candidate places (C, M, 3) for M nodes at `here`: where they stand; part of the way
+    (IDEAL_STEPS, WORST_STEPS, LAPLACE_STEPS) toward the mean of their elements' ideal corners,
+    toward the ideal corner of their worst element and toward the mean of their edges'
+    midpoints; and a step of 0.3 and 0.1 mean edge lengths in 8 directions of their plane (a
+    pattern search: the ideal corners alone leave nodes a bad angle off where no element's
+    ideal fixes it)."""
     own = _ideal_corners(nodes, n, before, after, opposite)
     ideal = np.zeros_like(here)
     np.add.at(ideal, slot, own)
@@ -92,7 +115,8 @@ def _places(nodes, here, slot, n, before, after, opposite, worst, count):
     np.add.at(mean, slot, 0.5 * (nodes[before] + nodes[after]))
     mean /= count
     places = [here]
-    for target, steps in ((ideal, STEPS), (worst_ideal, STEPS), (mean, LAPLACE_STEPS)):
+    for target, steps in ((ideal, IDEAL_STEPS), (worst_ideal, WORST_STEPS),
+                          (mean, LAPLACE_STEPS)):
         places += [here + t * (target - here) for t in steps]
     first = np.zeros(len(here), dtype=np.int64)
     first[slot[::-1]] = np.arange(len(slot))[::-1]
@@ -134,21 +158,28 @@ def _tried(patch, is_quad, corner, slot, places, irregular_weight):
 
 
 EVALUATIONS = 200000  # element measurements per call of _tried's (about 40 MB of points)
-STEPS = (0.25, 0.5, 0.75, 1.0)  # fractions of the way toward an ideal corner tried
-LAPLACE_STEPS = (0.25, 0.5, 1.0)  # ... and toward the mean of the edges' midpoints
+IDEAL_STEPS = (0.25, 0.5, 1.0)  # fractions of the way toward the mean ideal corner tried,
+WORST_STEPS = (0.25, 0.5)  # toward the worst element's ideal corner, and toward the mean of
+LAPLACE_STEPS = (0.25, 0.5)  # the edges' midpoints (0.75 and 1 there, and 0.75 toward the
+# mean ideal, won 1 to 3 of 12,667 moves on the 130k sample: the same bad elements without)
 PATTERN_STEPS = (0.3, 0.1)  # mean edge lengths of the pattern search's steps
 PATTERN_DIRECTIONS = 8
 
 
-def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS):
+def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS,
+             rank=None):
     """New coordinates (N, 3) for `nodes` (N, 3): `elements` (E, 4) node indices, a
     triangle's 4th -1; `movable` (N,) marks the nodes that may move (the inner nodes of planar
-    faces: every place tried lies in the plane of the node's elements). The nodes of
+    faces: every place tried lies in the plane of the node's elements); `rank` (N,) breaks
+    ties between nodes of one element that would move at once (default: their index; the
+    mesher passes Gmsh's node tags, so a face moves the same whatever else is passed). The
+    nodes of
     non-conforming elements and of the elements around them try _places; a node whose
     elements did not change since it last found nothing better is not tried again. Returns
     (coordinates, moves)."""
     nodes = np.array(nodes, dtype=float)
     elements = np.asarray(elements, dtype=np.int64)
+    rank = np.arange(len(nodes)) if rank is None else np.asarray(rank)
     is_quad = elements[:, 3] >= 0
     width = np.where(is_quad, 4, 3)
     element, corner = np.nonzero(elements >= 0)
@@ -169,7 +200,8 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
         score, _ = _measures(points, is_quad, irregular_weight)
         near = np.zeros(len(nodes), dtype=bool)
         near[elements[score >= 1.0][present[score >= 1.0]]] = True
-        around = (near[safe] & present).any(axis=1)
+        near &= movable  # round a bad element through its free nodes only: a face's moves
+        around = (near[safe] & present).any(axis=1)  # never depend on its neighbours'
         near[elements[around][present[around]]] = True
         at = near[node] & fresh[node]
         if not at.any():
@@ -196,14 +228,16 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
             break
         gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
             margins[best, columns] - margins[0], 1.0)
-        # an independent set: a node moves if its gain beats that of every other node of its
-        # elements that wants to move (ties by index), so each move is measured as it lands
-        priority = np.full(len(nodes), -np.inf)
-        priority[owners[want]] = gain[want] + 1e-12 * owners[want] / max(len(nodes), 1)
-        per_element = np.where(present, priority[safe], -np.inf).max(axis=1)
-        highest = np.full(len(nodes), -np.inf)
-        np.maximum.at(highest, every, per_element[np.nonzero(present)[0]])
-        go = want & (priority[owners] >= highest[owners])
+        # an independent set: a node moves if its gain, then its rank, beats those of every
+        # other node of its elements that wants to move, so each move is measured as it lands
+        go = want.copy()
+        for key in (gain, rank[owners]):
+            value = np.full(len(nodes), -np.inf)
+            value[owners[go]] = key[go]
+            highest = np.full(len(nodes), -np.inf)
+            np.maximum.at(highest, every, np.where(present, value[safe], -np.inf).max(
+                axis=1)[np.nonzero(present)[0]])
+            go &= key >= highest[owners]
         nodes[owners[go]] = places[best[go], columns[go]]
         moves += int(go.sum())
         touched = np.zeros(len(nodes), dtype=bool)
