@@ -43,27 +43,27 @@ def mesh_seed(seed, outdir, plates=PLATES, options=None, **model_args):
 # the mesher reaches (lambda, density) of (floor + 1.0, ceiling - 0.1) today, and a change that
 # worsens a seed beyond them fails. Raise a seed's floor when the mesher improves it.
 MEASURED = {
-    0: (93.7, 3.13),
-    1: (90.1, 4.47),
-    2: (91.2, 3.63),
-    3: (91.9, 2.14),
-    4: (88.8, 1.00),
-    5: (89.9, 1.29),
-    6: (91.9, 2.42),
-    7: (92.6, 0.91),
-    8: (93.0, 1.83),
-    9: (90.8, 3.99),
-    10: (92.0, 2.16),
-    11: (92.3, 0.98),
-    12: (94.1, 1.22),
-    13: (94.8, 1.68),
-    14: (92.1, 2.21),
-    15: (93.3, 1.29),
-    16: (91.3, 1.03),
-    17: (90.1, 2.59),
-    18: (86.4, 0.89),
-    19: (93.0, 0.92),
-    28: (87.8, 1.27)
+    0: (94.6, 3.13),
+    1: (92.6, 4.47),
+    2: (93.6, 3.63),
+    3: (94.0, 2.14),
+    4: (91.5, 1.00),
+    5: (92.3, 1.29),
+    6: (94.2, 2.42),
+    7: (94.4, 0.91),
+    8: (93.8, 1.83),
+    9: (92.9, 3.99),
+    10: (94.2, 2.16),
+    11: (93.6, 0.98),
+    12: (95.2, 1.22),
+    13: (96.2, 1.68),
+    14: (94.5, 2.21),
+    15: (94.8, 1.29),
+    16: (93.3, 1.03),
+    17: (92.7, 2.59),
+    18: (88.9, 0.89),
+    19: (94.7, 0.92),
+    28: (89.5, 1.27)
 }
 BROKEN_CHECKS = {}  # seeds whose mesh fails a conformity check: strict xfails, so a fix shows
 # (1: hanging nodes where 80 mm webs ended inside a frame's top strip, and 28: a zero-area
