@@ -1110,23 +1110,65 @@ def relocate_nodes(model, snapshots, surfaces, known, workers=1):
     chosen = [s for s in surfaces if len(snapshots[s][0]) and gmsh.model.getType(2, s) == "Plane"]
     if not chosen:
         return 0
+    slides = _slides(model, chosen)
     shares = [share for share in _deal(chosen, {s: _element_count(snapshots[s])
                                                 for s in chosen}, workers) if share]
-    results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known),
+    results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known, slides),
                                   workers=len(shares), shares=[[k] for k in range(len(shares))])
     moves = 0
     for k in range(len(shares)):
-        moved, count = results[k]
+        moved, slid, count = results[k]
         for s, xyz in moved.items():
             tags, _, quads, tris = snapshots[s]
             snapshots[s] = (tags, xyz, quads, tris)
+        for tag, (xyz, t) in slid.items():
+            gmsh.model.mesh.setNode(tag, xyz.tolist(), [t])
         moves += count
     return moves
 
 
-def _relocated(surfaces, snapshots, known):
-    """({surface: its inner nodes' new coordinates}, moves) of core.relocation on these
-    surfaces' snapshots at once (their elements on the 1D mesh's nodes and their own)."""
+SLIDE_STEPS = (0.125, 0.25, 0.375)  # of the gap to either neighbour along the curve: two
+# neighbours moving toward each other at once keep a quarter of it between them
+
+
+def _slides(model, faces):
+    """{face: (tags (S,), places (S, K, 3), parameters (S, K))}: where the inner nodes of the
+    curves that bound that face alone (an opening's outline, a free edge; no rod on them, no
+    other face, not embedded) may slide along them, SLIDE_STEPS of the way toward either
+    neighbour."""
+    count = collections.Counter(abs(c) for s in model.surfaces
+                                for c in model.surface_curves[int(s)])
+    count.update({abs(c): 2 for s in model.surfaces for c in model.embedded[int(s)]})
+    slides = {}
+    for s in faces:
+        tags_, places, params = [], [], []
+        for c in sorted({abs(c) for c in model.surface_curves[s]}):
+            if count[c] != 1 or model.curve_rod.get(c) is not None:
+                continue
+            tags, _, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
+            if not len(tags):
+                continue
+            order = np.argsort(t)
+            tags, t = np.asarray(tags, dtype=np.int64)[order], np.asarray(t, dtype=float)[order]
+            lo, hi = gmsh.model.getParametrizationBounds(1, c)
+            before = np.concatenate([[lo[0]], t[:-1]])
+            after = np.concatenate([t[1:], [hi[0]]])
+            at = np.column_stack([t + f * (after - t) for f in SLIDE_STEPS]
+                                 + [t - f * (t - before) for f in SLIDE_STEPS])
+            xyz = np.asarray(gmsh.model.getValue(1, c, at.ravel().tolist()), dtype=float)
+            tags_.append(tags)
+            places.append(xyz.reshape(len(t), at.shape[1], 3))
+            params.append(at)
+        if tags_:
+            slides[s] = (np.concatenate(tags_), np.vstack(places), np.vstack(params))
+    return slides
+
+
+def _relocated(surfaces, snapshots, known, slides):
+    """({surface: its inner nodes' new coordinates}, {curve node tag: (coordinates,
+    parameter)} of the nodes that slid, moves) of core.relocation on these surfaces'
+    snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
+    _slides)."""
     coordinates, blocks, starts, ranks = [known[1]], [], [], [known[0]]
     start = len(known[0])
     for s in surfaces:
@@ -1149,10 +1191,22 @@ def _relocated(surfaces, snapshots, known):
     points = np.vstack(coordinates)
     movable = np.zeros(len(points), dtype=bool)
     movable[len(known[0]):] = True
-    moved, moves = relocation.relocate(points, np.vstack(blocks), movable, IRREGULAR_WEIGHT,
-                                       rank=np.concatenate(ranks))
+    own = [slides[s] for s in surfaces if s in slides]
+    slide_tags = np.concatenate([o[0] for o in own]) if own else np.zeros(0, dtype=np.int64)
+    slide_nodes = np.searchsorted(known[0], slide_tags)
+    movable[slide_nodes] = True
+    moved, moves = relocation.relocate(
+        points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
+        slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))))
+    slid = {}
+    if own:
+        places, params = np.vstack([o[1] for o in own]), np.vstack([o[2] for o in own])
+        went = np.flatnonzero(np.any(moved[slide_nodes] != points[slide_nodes], axis=1))
+        for i in went:  # the place it took, and that place's parameter on its curve
+            k = int(np.argmin(np.linalg.norm(places[i] - moved[slide_nodes[i]], axis=1)))
+            slid[int(slide_tags[i])] = (moved[slide_nodes[i]], float(params[i, k]))
     return {s: moved[first:first + len(snapshots[s][0])]
-            for s, first in zip(surfaces, starts)}, moves
+            for s, first in zip(surfaces, starts)}, slid, moves
 
 
 CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the best is copied

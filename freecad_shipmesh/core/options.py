@@ -231,7 +231,8 @@ class MeshOptions:
         True, "--no-node-relocation", SWITCH,
         "move the inner nodes of non-conforming elements of free planar faces, one at a time, "
         "to where their elements best meet the class limits (angles 45-135 degrees, edge "
-        "ratio) (core.relocation)")
+        "ratio), and slide the nodes of an opening's outline or a free edge along it "
+        "(core.relocation)")
     transfinite: bool = _option(
         True, "--no-transfinite", SWITCH,
         "mapped (structured) quads on 4-sided rectangular faces")

@@ -11,7 +11,9 @@ and takes the one whose elements score best: non-conforming elements first, irre
 at a tenth (the mesher's own face score), the smallest class margin breaking ties; it never
 folds an element nor makes a degenerate triangle. Nodes that would move at once and share an
 element take turns (the larger gain first), so every accepted move is measured on the mesh it
-changes. Topology, element counts and boundary nodes stay as they are.
+changes. Topology and element counts stay as they are; boundary nodes too, but for the nodes
+of a curve that bounds one face alone (an opening's outline, a free edge), which the mesher
+lets slide along it to places it gives.
 
 Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the nodes of every
 free planar face at once. docs/SIZING.md section 10 gives the measurements.
@@ -167,19 +169,24 @@ PATTERN_DIRECTIONS = 8
 
 
 def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS,
-             rank=None):
+             rank=None, slides=None):
     """New coordinates (N, 3) for `nodes` (N, 3): `elements` (E, 4) node indices, a
     triangle's 4th -1; `movable` (N,) marks the nodes that may move (the inner nodes of planar
     faces: every place tried lies in the plane of the node's elements); `rank` (N,) breaks
     ties between nodes of one element that would move at once (default: their index; the
-    mesher passes Gmsh's node tags, so a face moves the same whatever else is passed). The
-    nodes of
+    mesher passes Gmsh's node tags, so a face moves the same whatever else is passed);
+    `slides` (node indices (S,), places (S, K, 3)) gives nodes that may move only to places of
+    their own (a node of a curve that bounds one face: along it). The nodes of
     non-conforming elements and of the elements around them try _places; a node whose
     elements did not change since it last found nothing better is not tried again. Returns
     (coordinates, moves)."""
     nodes = np.array(nodes, dtype=float)
     elements = np.asarray(elements, dtype=np.int64)
     rank = np.arange(len(nodes)) if rank is None else np.asarray(rank)
+    slide = np.full(len(nodes), -1, dtype=np.int64)
+    if slides is not None and len(slides[0]):
+        slide[np.asarray(slides[0])] = np.arange(len(slides[0]))
+        slide_places = np.asarray(slides[1], dtype=float)
     is_quad = elements[:, 3] >= 0
     width = np.where(is_quad, 4, 3)
     element, corner = np.nonzero(elements >= 0)
@@ -214,6 +221,11 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
         np.minimum.at(lowest, slot, margin_now)
         places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
                          margin_now <= lowest[slot], count)
+        sliding = np.flatnonzero(slide[owners] >= 0)
+        if len(sliding):  # along their curve only: the other places stay where they stand
+            places[:, sliding] = nodes[owners[sliding]]
+            along = slide_places[slide[owners[sliding]]]
+            places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
         scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight)
         columns = np.arange(len(owners))
         best = np.zeros(len(owners), dtype=np.int64)

@@ -304,17 +304,25 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
 
 def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
     """Relocation (core.relocation, after every face is meshed) moves inner nodes of free
-    planar faces only: the same elements on the same node numbers, the nodes of the 1D mesh
-    where they were, fewer non-conforming elements, and a mesh that still conforms."""
+    planar faces, and nodes of the curves that bound one face alone along them: the same
+    elements on the same node numbers, every other node of the 1D mesh where it was (beam
+    nodes among them), fewer non-conforming elements, and a mesh that still conforms."""
     dictionary, refined = small_sample
     moved, info = mesh(refined, processes=2)
     plain, info_plain = mesh(refined, processes=2, node_relocation=False)
     assert info["parts"]["relocated_nodes"] > 0 == info_plain["parts"]["relocated_nodes"]
     for name in ("quads", "triangles", "beams", "curve_edges"):
         assert np.array_equal(getattr(moved, name), getattr(plain, name)), name
+    shells = [np.column_stack([e, np.roll(e, -1, axis=1)]).reshape(-1, 2)
+              for e in (plain.quads, plain.triangles)]
+    edges, uses = np.unique(np.sort(np.vstack(shells), axis=1), axis=0, return_counts=True)
+    lone = {tuple(e) for e in edges[uses == 1]}  # element edges of one element only
+    shared = np.unique([n for e in np.sort(plain.curve_edges, axis=1) if tuple(e) not in lone
+                        for n in e] + np.unique(plain.beams).tolist())
+    assert np.array_equal(moved.nodes[shared], plain.nodes[shared])
     on_curves = np.unique(plain.curve_edges)
-    assert np.array_equal(moved.nodes[on_curves], plain.nodes[on_curves])
-    assert np.count_nonzero(np.any(moved.nodes != plain.nodes, axis=1)) > 0
+    slid = np.any(moved.nodes[on_curves] != plain.nodes[on_curves], axis=1)
+    assert np.count_nonzero(np.any(moved.nodes != plain.nodes, axis=1)) > np.count_nonzero(slid)
 
     def bad(result):
         return np.count_nonzero(~quality.element_quality(result).conforming)

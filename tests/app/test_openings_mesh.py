@@ -20,13 +20,13 @@ from freecad_shipmesh.core.mesh import ShellMesh  # noqa: E402
 from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
 
 # (lambda floor, element_density ceiling) of the whole model and lambda floors per plate:
-# measured (90.2, 1.94; deck 92.9, web 71.8) less one point. At 8 segments a circle (before
+# measured (91.7, 1.94; deck 94.4, web 73.2) less one point. At 8 segments a circle (before
 # session 10) 80.0, 2.19, deck 82.6, web 66.7: 6 took the web's non-conforming elements from
 # 32 to 28 but its elements from 96 to 77, so its share fell; the poor faces' pass (session
 # 11) kept its 28 with 71 elements and 18 triangles instead of 77 and 26 (63.6 before); node
-# relocation (session 12) took the model from 83.3 to 90.2, the deck from 86.8 to 92.9 and
-# the web from 28 non-conforming elements to 20 (60.6 -> 71.8)
-MEASURED = {"lambda": 89.1, "density": 2.04, "deck": 91.9, "web": 70.8}
+# relocation (session 12) took the model from 83.3 to 91.7, the deck from 86.8 to 94.4 and
+# the web from 28 non-conforming elements to 19 (60.6 -> 73.2)
+MEASURED = {"lambda": 90.6, "density": 2.04, "deck": 93.4, "web": 72.2}
 
 
 @pytest.fixture(scope="module")

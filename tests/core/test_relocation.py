@@ -122,3 +122,21 @@ def test_a_face_moves_the_same_whatever_else_is_relocated_with_it():
     assert np.array_equal(together[left_inner], alone_left[left_inner])
     assert np.array_equal(together[right_inner], alone_right[right_inner])
     assert not np.array_equal(together, shaken)
+
+
+def test_a_boundary_node_slides_only_to_the_places_it_is_given():
+    """A node of a free edge (the bottom row of a grid) pulled along it into bad angles, given
+    places along the edge only (as the mesher gives the nodes of a curve that bounds one face
+    alone): it takes one of them, its elements conform again and it stays on the edge."""
+    nodes, elements, inner = grid(4)
+    edge_node = int(np.flatnonzero((nodes[:, 1] == 0.0) & (nodes[:, 0] == 200.0))[0])
+    pulled = nodes.copy()
+    pulled[edge_node, 0] += 85.0
+    assert measures(pulled, elements)[0] >= 1
+    along = np.array([[[x, 0.0, 0.0] for x in (200.0, 230.0, 260.0, 190.0, 170.0, 150.0)]])
+    movable = inner.copy()
+    movable[edge_node] = True
+    moved, _ = relocation.relocate(pulled, elements, movable,
+                                   slides=(np.array([edge_node]), along))
+    assert any(np.array_equal(moved[edge_node], place) for place in along[0])
+    assert measures(moved, elements) == (0, 0)
