@@ -1121,8 +1121,8 @@ def relocate_nodes(model, snapshots, surfaces, known, workers=1):
         for s, xyz in moved.items():
             tags, _, quads, tris = snapshots[s]
             snapshots[s] = (tags, xyz, quads, tris)
-        for tag, (xyz, t) in slid.items():
-            gmsh.model.mesh.setNode(tag, xyz.tolist(), [t])
+        for tag, xyz, t in zip(*slid):
+            gmsh.model.mesh.setNode(int(tag), xyz.tolist(), [float(t)])
         moves += count
     return moves
 
@@ -1165,8 +1165,8 @@ def _slides(model, faces):
 
 
 def _relocated(surfaces, snapshots, known, slides):
-    """({surface: its inner nodes' new coordinates}, {curve node tag: (coordinates,
-    parameter)} of the nodes that slid, moves) of core.relocation on these surfaces'
+    """({surface: its inner nodes' new coordinates}, (tags, coordinates, parameters) of the
+    curve nodes that slid, moves) of core.relocation on these surfaces'
     snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
     _slides)."""
     coordinates, blocks, starts, ranks = [known[1]], [], [], [known[0]]
@@ -1198,13 +1198,13 @@ def _relocated(surfaces, snapshots, known, slides):
     moved, moves = relocation.relocate(
         points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
         slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))))
-    slid = {}
+    slid = (slide_tags[:0], np.zeros((0, 3)), np.zeros(0))
     if own:
         places, params = np.vstack([o[1] for o in own]), np.vstack([o[2] for o in own])
         went = np.flatnonzero(np.any(moved[slide_nodes] != points[slide_nodes], axis=1))
-        for i in went:  # the place it took, and that place's parameter on its curve
-            k = int(np.argmin(np.linalg.norm(places[i] - moved[slide_nodes[i]], axis=1)))
-            slid[int(slide_tags[i])] = (moved[slide_nodes[i]], float(params[i, k]))
+        took = np.argmin(np.linalg.norm(places[went] - moved[slide_nodes[went]][:, None], axis=2),
+                         axis=1)  # the place each took, for its parameter on the curve
+        slid = (slide_tags[went], moved[slide_nodes[went]], params[went, took])
     return {s: moved[first:first + len(snapshots[s][0])]
             for s, first in zip(surfaces, starts)}, slid, moves
 

@@ -123,10 +123,10 @@ def _places(nodes, here, slot, n, before, after, opposite, worst, count):
     first = np.zeros(len(here), dtype=np.int64)
     first[slot[::-1]] = np.arange(len(slot))[::-1]
     along = nodes[after[first]] - here
-    normal = np.cross(along, nodes[before[first]] - here)
+    normal = _cross(along, nodes[before[first]] - here)
     along /= np.maximum(np.linalg.norm(along, axis=1), 1e-300)[:, None]
     normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
-    across = np.cross(normal, along)
+    across = _cross(normal, along)
     length = np.bincount(slot, weights=np.linalg.norm(nodes[after] - nodes[n], axis=1),
                          minlength=len(here)) / count[:, 0]
     for step in PATTERN_STEPS:
