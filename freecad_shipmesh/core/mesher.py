@@ -1090,6 +1090,9 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
                                    known, workers)
     t_relocated = time.perf_counter() - t_relocated
+    if relocated:
+        say(1.0, "{} node moves toward the class limits in {:.2f} s".format(relocated,
+                                                                        t_relocated))
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "mapped_at_once": len(first),
