@@ -737,17 +737,26 @@ def surface_score(snapshot, known):
     return surface_scores({0: snapshot}, known)[0]
 
 
+def _lookup(inner_tags, tags, known):
+    """Where the node `tags` of a snapshot's elements are: (inner?, position among the
+    snapshot's inner nodes, position among the 1D mesh's sorted tags `known[0]`), looking up
+    only these (not sorting the whole 1D mesh per surface)."""
+    if not len(inner_tags):
+        zero = np.zeros(len(tags), dtype=np.int64)
+        return zero.astype(bool), zero, np.clip(np.searchsorted(known[0], tags), 0,
+                                                len(known[0]) - 1)
+    order = np.argsort(inner_tags)
+    at = order[np.clip(np.searchsorted(inner_tags, tags, sorter=order), 0, len(order) - 1)]
+    return (inner_tags[at] == tags, at,
+            np.clip(np.searchsorted(known[0], tags), 0, len(known[0]) - 1))
+
+
 def _corner_points(snapshot, known):
-    """The corner coordinates (Q, 4, 3) and (T, 3, 3) of a snapshot's quads and triangles,
-    looking up only the nodes they use (not sorting the whole 1D mesh per surface)."""
+    """The corner coordinates (Q, 4, 3) and (T, 3, 3) of a snapshot's quads and triangles."""
     inner_tags, inner_xyz, quads, tris = snapshot
     tags = np.unique(np.concatenate([quads.ravel(), tris.ravel()]))
-    order = np.argsort(inner_tags)
-    at = np.clip(np.searchsorted(inner_tags, tags, sorter=order), 0, max(len(order) - 1, 0))
-    inner = order[at] if len(order) else np.zeros(len(tags), dtype=np.int64)
-    is_inner = (inner_tags[inner] == tags) if len(order) else np.zeros(len(tags), dtype=bool)
-    on_curve = np.clip(np.searchsorted(known[0], tags), 0, len(known[0]) - 1)
-    xyz = np.where(is_inner[:, None], inner_xyz[inner] if len(order) else 0.0,
+    inner, at, on_curve = _lookup(inner_tags, tags, known)
+    xyz = np.where(inner[:, None], inner_xyz[at] if len(inner_tags) else 0.0,
                    known[1][on_curve])
     return xyz[np.searchsorted(tags, quads)], xyz[np.searchsorted(tags, tris)]
 
@@ -1088,7 +1097,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     t_relocated, relocated = time.perf_counter(), 0
     if options.node_relocation:
         relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
-                                   known, workers)
+                                   known, workers,
+                                   (options.degenerate_angle, options.degenerate_ratio))
     t_relocated = time.perf_counter() - t_relocated
     if relocated:
         say(1.0, "{} node moves toward the class limits in {:.2f} s".format(relocated,
@@ -1104,19 +1114,21 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                        "relocated_nodes": relocated, "time_relocation": t_relocated}
 
 
-def relocate_nodes(model, snapshots, surfaces, known, workers=1):
+def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None):
     """Move the inner nodes of the planar ones of `surfaces` toward the class limits
     (core.relocation), on `workers` processes (each its share of the faces: no inner node is
     shared between faces and boundary nodes stay, so the shares move nothing in common and
     give what one process would): each snapshot's inner coordinates are replaced. `known`: the
-    1D mesh's sorted tags and coordinates. Returns the moves made."""
+    1D mesh's sorted tags and coordinates; `degenerate`: the (angle, ratio) below which a
+    triangle is degenerate, never to be made (MeshOptions'). Returns the moves made."""
     chosen = [s for s in surfaces if len(snapshots[s][0]) and gmsh.model.getType(2, s) == "Plane"]
     if not chosen:
         return 0
     slides = _slides(model, chosen)
     shares = [share for share in _deal(chosen, {s: _element_count(snapshots[s])
                                                 for s in chosen}, workers) if share]
-    results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known, slides),
+    results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known, slides,
+                                                       degenerate),
                                   workers=len(shares), shares=[[k] for k in range(len(shares))])
     moves = 0
     for k in range(len(shares)):
@@ -1167,7 +1179,7 @@ def _slides(model, faces):
     return slides
 
 
-def _relocated(surfaces, snapshots, known, slides):
+def _relocated(surfaces, snapshots, known, slides, degenerate=None):
     """({surface: its inner nodes' new coordinates}, (tags, coordinates, parameters) of the
     curve nodes that slid, moves) of core.relocation on these surfaces'
     snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
@@ -1176,13 +1188,9 @@ def _relocated(surfaces, snapshots, known, slides):
     start = len(known[0])
     for s in surfaces:
         tags, inner_xyz, quads, tris = snapshots[s]
-        order = np.argsort(tags)
 
-        def index(conn, tags=tags, order=order, start=start):
-            flat = conn.ravel()
-            at = order[np.clip(np.searchsorted(tags, flat, sorter=order), 0, len(order) - 1)]
-            inner = tags[at] == flat
-            on_curve = np.clip(np.searchsorted(known[0], flat), 0, len(known[0]) - 1)
+        def index(conn, tags=tags, start=start):
+            inner, at, on_curve = _lookup(tags, conn.ravel(), known)
             return np.where(inner, start + at, on_curve).reshape(conn.shape)
 
         blocks.append(np.vstack([index(quads), np.column_stack(
@@ -1200,7 +1208,8 @@ def _relocated(surfaces, snapshots, known, slides):
     movable[slide_nodes] = True
     moved, moves = relocation.relocate(
         points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
-        slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))))
+        slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))),
+        degenerate=degenerate)
     slid = (slide_tags[:0], np.zeros((0, 3)), np.zeros(0))
     if own:
         places, params = np.vstack([o[1] for o in own]), np.vstack([o[2] for o in own])

@@ -183,6 +183,14 @@ def _measured_sicn(values, count):
     return values if len(values) == count and np.all(np.isfinite(values)) else None
 
 
+def within_class_limits(min_angle, max_angle, edge_ratio, ratio_limit):
+    """Whether elements conform: every angle in [CS_MIN_ANGLE, CS_MAX_ANGLE] and the edge ratio
+    at least `ratio_limit` (CS_QUAD_RATIO or CS_TRIANGLE_RATIO, per element or for all), the
+    limits inclusive (LIMIT_EPS)."""
+    return ((min_angle >= CS_MIN_ANGLE - LIMIT_EPS) & (max_angle <= CS_MAX_ANGLE + LIMIT_EPS)
+            & (edge_ratio >= ratio_limit - LIMIT_EPS))
+
+
 def element_quality(mesh, options=None):
     """Measure every shell element of ``mesh`` (a ShellMesh); returns an ElementQuality.
 
@@ -214,9 +222,9 @@ def element_quality(mesh, options=None):
     edge_ratio = np.concatenate([q_ratio, t_ratio])
     eta_all = np.concatenate([eta(q_angle), np.full(n_tris, np.nan)])
 
-    angles_ok = (min_angle >= CS_MIN_ANGLE - LIMIT_EPS) & (max_angle <= CS_MAX_ANGLE + LIMIT_EPS)
-    ratio_ok = np.concatenate([q_ratio >= CS_QUAD_RATIO - LIMIT_EPS,
-                               t_ratio >= CS_TRIANGLE_RATIO - LIMIT_EPS])
+    conforming = within_class_limits(min_angle, max_angle, np.concatenate([q_ratio, t_ratio]),
+                                     np.repeat([CS_QUAD_RATIO, CS_TRIANGLE_RATIO],
+                                               [n_quads, n_tris]))
     regular = np.zeros(n_quads + n_tris, dtype=bool)
     regular[:n_quads] = (min_angle[:n_quads] > REGULAR_MIN_ANGLE) & (
         max_angle[:n_quads] < REGULAR_MAX_ANGLE)
@@ -239,7 +247,7 @@ def element_quality(mesh, options=None):
         area=np.concatenate([q_area, t_area]),
         centroid=centroid,
         plate=np.concatenate([mesh.quad_plate, mesh.triangle_plate]).astype(np.int64),
-        conforming=angles_ok & ratio_ok,
+        conforming=conforming,
         regular=regular,
         degenerate=degenerate,
     )

@@ -22,11 +22,11 @@ free planar face at once. docs/SIZING.md section 10 gives the measurements.
 import numpy as np
 
 from . import quality
+from .options import MeshOptions
 
 RELOCATION_SWEEPS = 12  # rounds of moves; each moves an independent set of nodes
 FOLD_WEIGHT = 1000.0  # a folded element (a corner at 180 degrees or more) is never made
 DEGENERATE_WEIGHT = 10.0  # nor a degenerate triangle (the report's sign of a geometry error)
-DEGENERATE_ANGLE, DEGENERATE_RATIO = 20.0, 0.1  # as MeshOptions' defaults (core.quality)
 
 
 def _cross(a, b):
@@ -53,11 +53,11 @@ def _angles_and_ratio(points):
     return angle, lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
 
 
-def _measures(points, is_quad, irregular_weight):
+def _measures(points, is_quad, irregular_weight, degenerate):
     """Per element of (E, 4, 3) corner points (a triangle's 4th ignored): its score (1 if
-    non-conforming, irregular_weight if an irregular quad, plus the fold and degenerate
-    penalties) and its class margin (>= 0 where it conforms: the distance to the nearest limit
-    as a fraction of it)."""
+    non-conforming, irregular_weight if an irregular quad, plus the fold penalty and that of a
+    triangle below the `degenerate` (angle, ratio)) and its class margin (>= 0 where it
+    conforms: the distance to the nearest limit as a fraction of it)."""
     score = np.zeros(len(points))
     margin = np.full(len(points), np.inf)
     for quads, width, ratio_limit in ((True, 4, quality.CS_QUAD_RATIO),
@@ -67,15 +67,13 @@ def _measures(points, is_quad, irregular_weight):
             continue
         angles, ratio = _angles_and_ratio(points[pick][:, :width])
         low, high = angles.min(axis=1), angles.max(axis=1)
-        eps = quality.LIMIT_EPS
-        good = ((low >= quality.CS_MIN_ANGLE - eps) & (high <= quality.CS_MAX_ANGLE + eps)
-                & (ratio >= ratio_limit - eps))
+        good = quality.within_class_limits(low, high, ratio, ratio_limit)
         s = (~good).astype(float) + FOLD_WEIGHT * ((high >= 180.0) | (low <= 0.0))
         if quads:
             s += irregular_weight * ~((low > quality.REGULAR_MIN_ANGLE)
                                       & (high < quality.REGULAR_MAX_ANGLE))
         else:
-            s += DEGENERATE_WEIGHT * ((low < DEGENERATE_ANGLE) | (ratio < DEGENERATE_RATIO))
+            s += DEGENERATE_WEIGHT * ((low < degenerate[0]) | (ratio < degenerate[1]))
         score[pick] = s
         margin[pick] = np.minimum.reduce([(low - quality.CS_MIN_ANGLE) / quality.CS_MIN_ANGLE,
                                           (quality.CS_MAX_ANGLE - high) / quality.CS_MIN_ANGLE,
@@ -136,7 +134,7 @@ def _places(nodes, here, slot, n, before, after, opposite, worst, count):
     return np.stack(places)
 
 
-def _tried(patch, is_quad, corner, slot, places, irregular_weight):
+def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
     """Scores and smallest margins (C, M) of the M nodes' patches with each node at each of
     the C places in turn: `patch` (P, 4, 3) the points of the elements of the nodes' incidences
     (corner: the node's corner in it, slot: the node), measured in as few calls as memory
@@ -152,7 +150,7 @@ def _tried(patch, is_quad, corner, slot, places, irregular_weight):
         moved[:, rows, corner] = places[first:last][:, slot]
         moved[:, ~is_quad, 3] = moved[:, ~is_quad, 0]
         s, margin = _measures(moved.reshape(-1, 4, 3), np.tile(is_quad, last - first),
-                              irregular_weight)
+                              irregular_weight, degenerate)
         at = (np.arange(first, last)[:, None] * m + slot[None, :]).ravel()
         scores += np.bincount(at, weights=s, minlength=count * m)
         np.minimum.at(margins, at, margin)
@@ -169,19 +167,23 @@ PATTERN_DIRECTIONS = 8
 
 
 def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS,
-             rank=None, slides=None):
+             rank=None, slides=None, degenerate=None):
     """New coordinates (N, 3) for `nodes` (N, 3): `elements` (E, 4) node indices, a
     triangle's 4th -1; `movable` (N,) marks the nodes that may move (the inner nodes of planar
     faces: every place tried lies in the plane of the node's elements); `rank` (N,) breaks
     ties between nodes of one element that would move at once (default: their index; the
     mesher passes Gmsh's node tags, so a face moves the same whatever else is passed);
     `slides` (node indices (S,), places (S, K, 3)) gives nodes that may move only to places of
-    their own (a node of a curve that bounds one face: along it). The nodes of
+    their own (a node of a curve that bounds one face: along it); `degenerate`: the (angle,
+    ratio) below which a triangle is degenerate (default MeshOptions'). The nodes of
     non-conforming elements and of the elements around them try _places; a node whose
     elements did not change since it last found nothing better is not tried again. Returns
     (coordinates, moves)."""
     nodes = np.array(nodes, dtype=float)
     elements = np.asarray(elements, dtype=np.int64)
+    if degenerate is None:
+        defaults = MeshOptions()
+        degenerate = (defaults.degenerate_angle, defaults.degenerate_ratio)
     rank = np.arange(len(nodes)) if rank is None else np.asarray(rank)
     slide = np.full(len(nodes), -1, dtype=np.int64)
     if slides is not None and len(slides[0]):
@@ -204,7 +206,7 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     for _ in range(sweeps):
         points = nodes[safe]
         points[~is_quad, 3] = points[~is_quad, 0]
-        score, _ = _measures(points, is_quad, irregular_weight)
+        score, _ = _measures(points, is_quad, irregular_weight, degenerate)
         near = np.zeros(len(nodes), dtype=bool)
         near[elements[score >= 1.0][present[score >= 1.0]]] = True
         near &= movable  # round a bad element through its free nodes only: a face's moves
@@ -216,7 +218,7 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
         e, k, n = element[at], corner[at], node[at]
         owners, slot = np.unique(n, return_inverse=True)
         count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
-        _, margin_now = _measures(points[e], is_quad[e], irregular_weight)
+        _, margin_now = _measures(points[e], is_quad[e], irregular_weight, degenerate)
         lowest = np.full(len(owners), np.inf)
         np.minimum.at(lowest, slot, margin_now)
         places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
@@ -226,7 +228,8 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
             places[:, sliding] = nodes[owners[sliding]]
             along = slide_places[slide[owners[sliding]]]
             places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
-        scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight)
+        scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight,
+                                 degenerate)
         columns = np.arange(len(owners))
         best = np.zeros(len(owners), dtype=np.int64)
         for j in range(1, len(places)):
