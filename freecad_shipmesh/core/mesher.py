@@ -1098,7 +1098,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     if options.node_relocation:
         relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
                                    known, workers,
-                                   (options.degenerate_angle, options.degenerate_ratio))
+                                   (options.degenerate_angle, options.degenerate_ratio),
+                                   [s for s in snapshots if s in mapped])
     t_relocated = time.perf_counter() - t_relocated
     if relocated:
         say(1.0, "{} node moves toward the class limits in {:.2f} s".format(relocated,
@@ -1114,21 +1115,27 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                        "relocated_nodes": relocated, "time_relocation": t_relocated}
 
 
-def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None):
+def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None, fixed=()):
     """Move the inner nodes of the planar ones of `surfaces` toward the class limits
-    (core.relocation), on `workers` processes (each its share of the faces: no inner node is
-    shared between faces and boundary nodes stay, so the shares move nothing in common and
-    give what one process would): each snapshot's inner coordinates are replaced. `known`: the
-    1D mesh's sorted tags and coordinates; `degenerate`: the (angle, ratio) below which a
-    triangle is degenerate, never to be made (MeshOptions'). Returns the moves made."""
-    chosen = [s for s in surfaces if len(snapshots[s][0]) and gmsh.model.getType(2, s) == "Plane"]
-    if not chosen:
+    (core.relocation), and the nodes of the curves that they and the planar `fixed` faces (the
+    mapped grids: their inner nodes stay) alone bound along those curves (_slides), on
+    `workers` processes: each takes whole groups of faces joined by such curves, so no node
+    moves in two shares and the shares give what one process would. Each snapshot's inner
+    coordinates are replaced and the slid nodes set in Gmsh. `known`: the 1D mesh's sorted tags
+    and coordinates; `degenerate`: the (angle, ratio) below which a triangle is degenerate,
+    never to be made (MeshOptions'). Returns the moves made."""
+    chosen = [s for s in surfaces if gmsh.model.getType(2, s) == "Plane"]
+    fixed = [s for s in fixed if gmsh.model.getType(2, s) == "Plane"]
+    slides, groups = _slides(model, [s for s in chosen if len(snapshots[s][0])],
+                             fixed + [s for s in chosen if not len(snapshots[s][0])])
+    if not slides and not chosen:
         return 0
-    slides = _slides(model, chosen)
-    shares = [share for share in _deal(chosen, {s: _element_count(snapshots[s])
-                                                for s in chosen}, workers) if share]
+    cost = {g: sum(_element_count(snapshots[s]) for s in groups[g]) for g in groups}
+    shares = [sorted(s for g in share for s in groups[g])
+              for share in _deal(sorted(groups), cost, workers) if share]
+    fixed = set(fixed)
     results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known, slides,
-                                                       degenerate),
+                                                       degenerate, fixed),
                                   workers=len(shares), shares=[[k] for k in range(len(shares))])
     moves = 0
     for k in range(len(shares)):
@@ -1146,23 +1153,41 @@ SLIDE_STEPS = (0.125, 0.25, 0.375)  # of the gap to either neighbour along the c
 # neighbours moving toward each other at once keep a quarter of it between them
 
 
-def _slides(model, faces):
-    """{face: (tags (S,), places (S, K, 3), parameters (S, K))}: where the inner nodes of the
-    curves that bound that face alone (an opening's outline, a free edge; no rod on them, no
-    other face, not embedded) may slide along them, SLIDE_STEPS of the way toward either
-    neighbour."""
-    count = collections.Counter(abs(c) for s in model.surfaces
-                                for c in model.surface_curves[int(s)])
-    count.update({abs(c): 2 for s in model.surfaces for c in model.embedded[int(s)]})
+def _slides(model, faces, fixed=()):
+    """Where the inner nodes of the curves that only `faces` and `fixed` bound may slide along
+    them, SLIDE_STEPS of the way toward either neighbour: curves of one face (an opening's
+    outline, a free edge) or of two (a strip line, a seam of two plates in one plane), no rod on
+    them, not embedded. Returns ({face: (tags (S,), places (S, K, 3), parameters (S, K))},
+    {group: its faces}): a curve of two faces is its first face's, and the faces so joined form
+    one group (relocated in one share, as one mesh); a `fixed` face joins a group only through
+    such a curve."""
+    bounding = collections.defaultdict(set)
+    for s in model.surfaces:
+        for c in model.surface_curves[int(s)]:
+            bounding[abs(c)].add(int(s))
+    embedded = {abs(c) for s in model.surfaces for c in model.embedded[int(s)]}
+    chosen = set(faces) | set(fixed)
+    group = {s: s for s in chosen}
+
+    def root(s):
+        while group[s] != s:
+            group[s] = group[group[s]]
+            s = group[s]
+        return s
+
     slides = {}
-    for s in faces:
+    for s in sorted(chosen):
         tags_, places, params = [], [], []
         for c in sorted({abs(c) for c in model.surface_curves[s]}):
-            if count[c] != 1 or model.curve_rod.get(c) is not None:
+            owners = bounding[c]
+            if (len(owners) > 2 or not owners <= chosen or min(owners) != s or c in embedded
+                    or model.curve_rod.get(c) is not None):
                 continue
             tags, _, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
             if not len(tags):
                 continue
+            for other in owners:
+                group[root(other)] = root(s)
             order = np.argsort(t)
             tags, t = np.asarray(tags, dtype=np.int64)[order], np.asarray(t, dtype=float)[order]
             lo, hi = gmsh.model.getParametrizationBounds(1, c)
@@ -1176,10 +1201,15 @@ def _slides(model, faces):
             params.append(at)
         if tags_:
             slides[s] = (np.concatenate(tags_), np.vstack(places), np.vstack(params))
-    return slides
+    groups = collections.defaultdict(list)
+    for s in sorted(chosen):
+        groups[root(s)].append(s)
+    faces = set(faces)
+    return slides, {g: members for g, members in groups.items()
+                    if any(s in faces or s in slides for s in members)}
 
 
-def _relocated(surfaces, snapshots, known, slides, degenerate=None):
+def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=()):
     """({surface: its inner nodes' new coordinates}, (tags, coordinates, parameters) of the
     curve nodes that slid, moves) of core.relocation on these surfaces'
     snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
@@ -1201,7 +1231,8 @@ def _relocated(surfaces, snapshots, known, slides, degenerate=None):
         start += len(tags)
     points = np.vstack(coordinates)
     movable = np.zeros(len(points), dtype=bool)
-    movable[len(known[0]):] = True
+    for s, first in zip(surfaces, starts):
+        movable[first:first + len(snapshots[s][0])] = s not in fixed
     own = [slides[s] for s in surfaces if s in slides]
     slide_tags = np.concatenate([o[0] for o in own]) if own else np.zeros(0, dtype=np.int64)
     slide_nodes = np.searchsorted(known[0], slide_tags)
@@ -1218,7 +1249,7 @@ def _relocated(surfaces, snapshots, known, slides, degenerate=None):
                          axis=1)  # the place each took, for its parameter on the curve
         slid = (slide_tags[went], moved[slide_nodes[went]], params[went, took])
     return {s: moved[first:first + len(snapshots[s][0])]
-            for s, first in zip(surfaces, starts)}, slid, moves
+            for s, first in zip(surfaces, starts) if s not in fixed}, slid, moves
 
 
 CONGRUENT_CANDIDATES = 3  # members of a class of congruent faces meshed; the best is copied

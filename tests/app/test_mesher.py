@@ -304,9 +304,10 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
 
 def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
     """Relocation (core.relocation, after every face is meshed) moves inner nodes of free
-    planar faces, and nodes of the curves that bound one face alone along them: the same
-    elements on the same node numbers, every other node of the 1D mesh where it was (beam
-    nodes among them), fewer non-conforming elements, and a mesh that still conforms."""
+    planar faces, and nodes of the curves that bound one or two faces (no rod) along them: the
+    same elements on the same node numbers, every other node of the 1D mesh where it was
+    (junctions of three faces or more, the curves' ends, beam nodes), a slid node still between
+    its neighbours on its curve, fewer non-conforming elements, and a mesh that still conforms."""
     dictionary, refined = small_sample
     moved, info = mesh(refined, processes=2)
     plain, info_plain = mesh(refined, processes=2, node_relocation=False)
@@ -316,10 +317,28 @@ def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sa
     shells = [np.column_stack([e, np.roll(e, -1, axis=1)]).reshape(-1, 2)
               for e in (plain.quads, plain.triangles)]
     edges, uses = np.unique(np.sort(np.vstack(shells), axis=1), axis=0, return_counts=True)
-    lone = {tuple(e) for e in edges[uses == 1]}  # element edges of one element only
-    shared = np.unique([n for e in np.sort(plain.curve_edges, axis=1) if tuple(e) not in lone
-                        for n in e] + np.unique(plain.beams).tolist())
-    assert np.array_equal(moved.nodes[shared], plain.nodes[shared])
+    junction = {tuple(e) for e in edges[uses >= 3]}  # element edges of three faces or more
+    degree = np.bincount(plain.curve_edges.ravel(), minlength=len(plain.nodes))
+    held = np.unique([n for e in np.sort(plain.curve_edges, axis=1) if tuple(e) in junction
+                      for n in e] + np.unique(plain.beams).tolist()
+                     + np.flatnonzero((degree > 0) & (degree != 2)).tolist())
+    assert len(held) and np.array_equal(moved.nodes[held], plain.nodes[held])
+    went = np.flatnonzero(np.any(moved.nodes != plain.nodes, axis=1) & (degree == 2))
+    assert len(went)  # the small sample's strip lines and free edges: some slide
+    ends = np.sort(plain.curve_edges, axis=1)
+    def between(x, n, a, b):  # node n of the points x on the segment of its neighbours a, b
+        return (np.linalg.norm(x[n] - x[a]) + np.linalg.norm(x[n] - x[b])
+                <= np.linalg.norm(x[a] - x[b]) * (1.0 + 1e-9))
+
+    straight = 0
+    for n in went:
+        a, b = [int(m) for e in ends[np.any(ends == n, axis=1)] for m in e if m != n]
+        if between(plain.nodes, n, a, b):  # a straight curve (an arc's nodes are off its chords)
+            assert between(moved.nodes, n, a, b)
+            straight += 1
+    assert straight
+    between_two = {n for e in ends if tuple(e) in {tuple(x) for x in edges[uses == 2]} for n in e}
+    assert between_two & set(went.tolist())  # a strip line's nodes, shared by two faces, slid
     on_curves = np.unique(plain.curve_edges)
     slid = np.any(moved.nodes[on_curves] != plain.nodes[on_curves], axis=1)
     assert np.count_nonzero(np.any(moved.nodes != plain.nodes, axis=1)) > np.count_nonzero(slid)

@@ -26,7 +26,7 @@ from freecad_shipmesh.core.options import MeshOptions  # noqa: E402
 # 11) kept its 28 with 71 elements and 18 triangles instead of 77 and 26 (63.6 before); node
 # relocation (session 12) took the model from 83.3 to 91.7, the deck from 86.8 to 94.4 and
 # the web from 28 non-conforming elements to 19 (60.6 -> 73.2)
-MEASURED = {"lambda": 90.6, "density": 2.04, "deck": 93.4, "web": 72.2}
+MEASURED = {"lambda": 91.0, "density": 2.04, "deck": 93.6, "web": 73.6}
 
 
 @pytest.fixture(scope="module")
