@@ -1099,11 +1099,11 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         relocated = relocate_nodes(model, snapshots, [s for s in snapshots if s not in mapped],
                                    known, workers,
                                    (options.degenerate_angle, options.degenerate_ratio),
-                                   [s for s in snapshots if s in mapped])
+                                   [s for s in snapshots if s in mapped], options.regularity_pass)
     t_relocated = time.perf_counter() - t_relocated
     if relocated:
-        say(1.0, "{} node moves toward the class limits in {:.2f} s".format(relocated,
-                                                                        t_relocated))
+        say(1.0, "{} node moves toward the class limits{} in {:.2f} s".format(
+            relocated, " and regular quads" if options.regularity_pass else "", t_relocated))
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 0)
     gmsh.model.setVisibility(gmsh.model.getEntities(2), 1)
     return snapshots, {"processes": workers, "mapped_at_once": len(first),
@@ -1115,7 +1115,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                        "relocated_nodes": relocated, "time_relocation": t_relocated}
 
 
-def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None, fixed=()):
+def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None, fixed=(),
+                   regularity=True):
     """Move the inner nodes of the planar ones of `surfaces` toward the class limits
     (core.relocation), and the nodes of the curves that they and the planar `fixed` faces (the
     mapped grids: their inner nodes stay) alone bound along those curves (_slides), on
@@ -1123,7 +1124,8 @@ def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None
     moves in two shares and the shares give what one process would. Each snapshot's inner
     coordinates are replaced and the slid nodes set in Gmsh. `known`: the 1D mesh's sorted tags
     and coordinates; `degenerate`: the (angle, ratio) below which a triangle is degenerate,
-    never to be made (MeshOptions'). Returns the moves made."""
+    never to be made (MeshOptions'); `regularity`: the pass toward regular quads after
+    (core.relocation.relocate). Returns the moves made."""
     chosen = [s for s in surfaces if gmsh.model.getType(2, s) == "Plane"]
     fixed = [s for s in fixed if gmsh.model.getType(2, s) == "Plane"]
     slides, groups = _slides(model, [s for s in chosen if len(snapshots[s][0])],
@@ -1135,7 +1137,7 @@ def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None
               for share in _deal(sorted(groups), cost, workers) if share]
     fixed = set(fixed)
     results, _ = forked.run_tasks(lambda k: _relocated(shares[k], snapshots, known, slides,
-                                                       degenerate, fixed),
+                                                       degenerate, fixed, regularity),
                                   workers=len(shares), shares=[[k] for k in range(len(shares))])
     moves = 0
     for k in range(len(shares)):
@@ -1209,7 +1211,7 @@ def _slides(model, faces, fixed=()):
                     if any(s in faces or s in slides for s in members)}
 
 
-def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=()):
+def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=(), regularity=True):
     """({surface: its inner nodes' new coordinates}, (tags, coordinates, parameters) of the
     curve nodes that slid, moves) of core.relocation on these surfaces'
     snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
@@ -1240,7 +1242,7 @@ def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=()):
     moved, moves = relocation.relocate(
         points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
         slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))),
-        degenerate=degenerate)
+        degenerate=degenerate, regularity=regularity)
     slid = (slide_tags[:0], np.zeros((0, 3)), np.zeros(0))
     if own:
         places, params = np.vstack([o[1] for o in own]), np.vstack([o[2] for o in own])

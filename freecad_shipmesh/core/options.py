@@ -231,8 +231,13 @@ class MeshOptions:
         True, "--no-node-relocation", SWITCH,
         "move the inner nodes of non-conforming elements of free planar faces, one at a time, "
         "to where their elements best meet the class limits (angles 45-135 degrees, edge "
-        "ratio), and slide the nodes of an opening's outline or a free edge along it "
-        "(core.relocation)")
+        "ratio), and slide the nodes of a curve of one or two faces (an opening's outline, a "
+        "free edge, a strip line; no rod, no junction) along it (core.relocation)")
+    regularity_pass: bool = _option(
+        True, "--no-regularity-pass", SWITCH,
+        "after node relocation, move the nodes of irregular quads (an angle outside 80-100 "
+        "degrees) toward regular ones by the same score, which never makes an element "
+        "non-conforming for fewer than 10 quads made regular (G1: xi 82.5 -> 86.5, +0.4 s)")
     transfinite: bool = _option(
         True, "--no-transfinite", SWITCH,
         "mapped (structured) quads on 4-sided rectangular faces")

@@ -141,9 +141,11 @@ def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
     allows (small arrays cost numpy's overhead per call, not per element)."""
     count, m = len(places), places.shape[1]
     scores = np.zeros(count * m)
-    margins = np.full(count * m, np.inf)
+    margins = np.full((count, m), np.inf)
     chunk = max(1, EVALUATIONS // max(len(patch), 1))
     rows = np.arange(len(patch))
+    order = np.argsort(slot, kind="stable")  # each node's elements side by side, for reduceat
+    starts = np.flatnonzero(np.r_[True, np.diff(slot[order]) != 0])
     for first in range(0, count, chunk):
         last = min(count, first + chunk)
         moved = np.repeat(patch[None], last - first, axis=0)
@@ -153,8 +155,9 @@ def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
                               irregular_weight, degenerate)
         at = (np.arange(first, last)[:, None] * m + slot[None, :]).ravel()
         scores += np.bincount(at, weights=s, minlength=count * m)
-        np.minimum.at(margins, at, margin)
-    return scores.reshape(count, m), margins.reshape(count, m)
+        margins[first:last, slot[order[starts]]] = np.minimum.reduceat(
+            margin.reshape(last - first, -1)[:, order], starts, axis=1)
+    return scores.reshape(count, m), margins
 
 
 EVALUATIONS = 200000  # element measurements per call of _tried's (about 40 MB of points)
@@ -164,10 +167,13 @@ LAPLACE_STEPS = (0.25, 0.5)  # the edges' midpoints (0.75 and 1 there, and 0.75 
 # mean ideal, won 1 to 3 of 12,667 moves on the 130k sample: the same bad elements without)
 PATTERN_STEPS = (0.3, 0.1)  # mean edge lengths of the pattern search's steps
 PATTERN_DIRECTIONS = 8
+REGULARITY_SWEEPS = 6  # of the pass toward regular quads (12, with the elements round each
+# irregular quad too: corpus seed 1001's relocated faces keep 7,218 irregular quads against
+# 7,318, at 1.5 times the time; without the pass, 8,311)
 
 
 def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_SWEEPS,
-             rank=None, slides=None, degenerate=None):
+             rank=None, slides=None, degenerate=None, regularity=True):
     """New coordinates (N, 3) for `nodes` (N, 3): `elements` (E, 4) node indices, a
     triangle's 4th -1; `movable` (N,) marks the nodes that may move (the inner nodes of planar
     faces: every place tried lies in the plane of the node's elements); `rank` (N,) breaks
@@ -177,7 +183,10 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     their own (a node of a curve that bounds one face: along it); `degenerate`: the (angle,
     ratio) below which a triangle is degenerate (default MeshOptions'). The nodes of
     non-conforming elements and of the elements around them try _places; a node whose
-    elements did not change since it last found nothing better is not tried again. Returns
+    elements did not change since it last found nothing better is not tried again. With
+    `regularity`, the nodes of irregular quads then do the same, on the mesh the first pass
+    left (the same score: a move there can only make an element non-conforming where it makes
+    1 / irregular_weight quads of its own regular, so the first pass's lambda stays). Returns
     (coordinates, moves)."""
     nodes = np.array(nodes, dtype=float)
     elements = np.asarray(elements, dtype=np.int64)
@@ -201,62 +210,70 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     opposite = np.where(w == 4, elements[element, (corner + 2) % 4], -1)
     safe = np.maximum(elements, 0)
     present = elements >= 0
-    fresh = np.ones(len(nodes), dtype=bool)  # elements changed since the node was last tried
     moves = 0
-    for _ in range(sweeps):
-        points = nodes[safe]
-        points[~is_quad, 3] = points[~is_quad, 0]
-        score, _ = _measures(points, is_quad, irregular_weight, degenerate)
-        near = np.zeros(len(nodes), dtype=bool)
-        near[elements[score >= 1.0][present[score >= 1.0]]] = True
-        near &= movable  # round a bad element through its free nodes only: a face's moves
-        around = (near[safe] & present).any(axis=1)  # never depend on its neighbours'
-        near[elements[around][present[around]]] = True
-        at = near[node] & fresh[node]
-        if not at.any():
-            break
-        e, k, n = element[at], corner[at], node[at]
-        owners, slot = np.unique(n, return_inverse=True)
-        count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
-        _, margin_now = _measures(points[e], is_quad[e], irregular_weight, degenerate)
-        lowest = np.full(len(owners), np.inf)
-        np.minimum.at(lowest, slot, margin_now)
-        places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
-                         margin_now <= lowest[slot], count)
-        sliding = np.flatnonzero(slide[owners] >= 0)
-        if len(sliding):  # along their curve only: the other places stay where they stand
-            places[:, sliding] = nodes[owners[sliding]]
-            along = slide_places[slide[owners[sliding]]]
-            places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
-        scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight,
-                                 degenerate)
-        columns = np.arange(len(owners))
-        best = np.zeros(len(owners), dtype=np.int64)
-        for j in range(1, len(places)):
-            b_score, b_margin = scores[best, columns], margins[best, columns]
-            better = (scores[j] < b_score - 1e-9) | ((np.abs(scores[j] - b_score) <= 1e-9)
-                                                     & (margins[j] > b_margin + 1e-6))
-            best[better] = j
-        fresh[owners] = False
-        want = best > 0
-        if not want.any():
-            break
-        gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
-            margins[best, columns] - margins[0], 1.0)
-        # an independent set: a node moves if its gain, then its rank, beats those of every
-        # other node of its elements that wants to move, so each move is measured as it lands
-        go = want.copy()
-        for key in (gain, rank[owners]):
-            value = np.full(len(nodes), -np.inf)
-            value[owners[go]] = key[go]
-            highest = np.full(len(nodes), -np.inf)
-            np.maximum.at(highest, every, np.where(present, value[safe], -np.inf).max(
-                axis=1)[np.nonzero(present)[0]])
-            go &= key >= highest[owners]
-        nodes[owners[go]] = places[best[go], columns[go]]
-        moves += int(go.sum())
-        touched = np.zeros(len(nodes), dtype=bool)
-        touched[owners[go]] = True
-        changed = (touched[safe] & present).any(axis=1)
-        fresh[elements[changed][present[changed]]] = True
+    passes = [(1.0, sweeps)]  # toward the class limits, then (the same score) toward regular
+    if regularity and irregular_weight > 0:
+        passes.append((irregular_weight, min(sweeps, REGULARITY_SWEEPS)))
+    for threshold, rounds in passes:
+        fresh = np.ones(len(nodes), dtype=bool)  # elements changed since the node was tried
+        for _ in range(rounds):
+            points = nodes[safe]
+            points[~is_quad, 3] = points[~is_quad, 0]
+            score, _ = _measures(points, is_quad, irregular_weight, degenerate)
+            near = np.zeros(len(nodes), dtype=bool)
+            bad = score >= threshold - 1e-12
+            near[elements[bad][present[bad]]] = True
+            near &= movable
+            if threshold >= 1.0:  # the elements round a bad one too, reached through its free
+                # nodes only (a face's moves never depend on its neighbours'); an irregular
+                # quad's own nodes only (the ring round it gained nothing on the corpus)
+                around = (near[safe] & present).any(axis=1)
+                near[elements[around][present[around]]] = True
+            at = near[node] & fresh[node]
+            if not at.any():
+                break
+            e, k, n = element[at], corner[at], node[at]
+            owners, slot = np.unique(n, return_inverse=True)
+            count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
+            _, margin_now = _measures(points[e], is_quad[e], irregular_weight, degenerate)
+            lowest = np.full(len(owners), np.inf)
+            np.minimum.at(lowest, slot, margin_now)
+            places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
+                             margin_now <= lowest[slot], count)
+            sliding = np.flatnonzero(slide[owners] >= 0)
+            if len(sliding):  # along their curve only: the other places stay where they stand
+                places[:, sliding] = nodes[owners[sliding]]
+                along = slide_places[slide[owners[sliding]]]
+                places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
+            scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight,
+                                     degenerate)
+            columns = np.arange(len(owners))
+            best = np.zeros(len(owners), dtype=np.int64)
+            for j in range(1, len(places)):
+                b_score, b_margin = scores[best, columns], margins[best, columns]
+                better = (scores[j] < b_score - 1e-9) | ((np.abs(scores[j] - b_score) <= 1e-9)
+                                                         & (margins[j] > b_margin + 1e-6))
+                best[better] = j
+            fresh[owners] = False
+            want = best > 0
+            if not want.any():
+                break
+            gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
+                margins[best, columns] - margins[0], 1.0)
+            # an independent set: a node moves if its gain, then its rank, beats those of every
+            # other node of its elements that wants to move, so each move is measured as it lands
+            go = want.copy()
+            for key in (gain, rank[owners]):
+                value = np.full(len(nodes), -np.inf)
+                value[owners[go]] = key[go]
+                highest = np.full(len(nodes), -np.inf)
+                np.maximum.at(highest, every, np.where(present, value[safe], -np.inf).max(
+                    axis=1)[np.nonzero(present)[0]])
+                go &= key >= highest[owners]
+            nodes[owners[go]] = places[best[go], columns[go]]
+            moves += int(go.sum())
+            touched = np.zeros(len(nodes), dtype=bool)
+            touched[owners[go]] = True
+            changed = (touched[safe] & present).any(axis=1)
+            fresh[elements[changed][present[changed]]] = True
     return nodes, moves

@@ -34,7 +34,7 @@ def every_field_changed():
                        degenerate_angle=15.0, degenerate_ratio=0.2, web_size="coarse",
                        processes=1, refinement_sequence=(0.9, 0.8), transfinite=False,
                        align_nodes=False, recombination_fallback=False, poor_faces=False,
-                       node_relocation=False,
+                       node_relocation=False, regularity_pass=False,
                        time_limit=300.0,
                        max_elements=1000, reuse_congruent=False, loose_strip_ends=False,
                        virtual_stiffeners=False,

@@ -140,3 +140,46 @@ def test_a_boundary_node_slides_only_to_the_places_it_is_given():
                                    slides=(np.array([edge_node]), along))
     assert any(np.array_equal(moved[edge_node], place) for place in along[0])
     assert measures(moved, elements) == (0, 0)
+
+
+def regular_quads(nodes, elements):
+    """The quads with every angle strictly between 80 and 100 degrees (DOMAIN.md's xi)."""
+    angles = quality.quad_metrics(nodes, elements[:, :4])[0]
+    return int(np.count_nonzero((angles.min(axis=1) > quality.REGULAR_MIN_ANGLE)
+                                & (angles.max(axis=1) < quality.REGULAR_MAX_ANGLE)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_irregular_quads_within_the_limits_are_made_regular(seed):
+    """Inner nodes shaken by up to 15 % of the spacing: every quad conforms, but a third or
+    more fall out of 80-100 degrees. The first pass (toward the class limits) has nothing to
+    do; the pass toward regular quads makes four in five of those regular again (all but 0 or
+    1 of 31 to 43 on 7 of 8 seeds, 7 of 40 on seed 1), and no quad leaves the class limits."""
+    nodes, elements, inner = grid(8)
+    rng = np.random.default_rng(seed)
+    shaken = nodes.copy()
+    shaken[inner, :2] += rng.uniform(-15.0, 15.0, size=(int(inner.sum()), 2))
+    assert measures(shaken, elements) == (0, 0)
+    irregular = len(elements) - regular_quads(shaken, elements)
+    assert irregular >= len(elements) // 3
+    kept, moves = relocation.relocate(shaken, elements, inner, regularity=False)
+    assert moves == 0 and np.array_equal(kept, shaken)
+    moved, moves = relocation.relocate(shaken, elements, inner)
+    assert moves > 0
+    assert measures(moved, elements) == (0, 0)
+    assert len(elements) - regular_quads(moved, elements) <= irregular // 5, irregular
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_pass_toward_regular_quads_keeps_what_the_first_pass_brought_within_the_limits(
+        seed):
+    """On the shaken grids above (45 % of the spacing), the non-conforming quads left after
+    both passes are no more than after the first alone, and more quads are regular."""
+    nodes, elements, inner = grid(8)
+    rng = np.random.default_rng(seed)
+    shaken = nodes.copy()
+    shaken[inner, :2] += rng.uniform(-45.0, 45.0, size=(int(inner.sum()), 2))
+    first, _ = relocation.relocate(shaken, elements, inner, regularity=False)
+    both, _ = relocation.relocate(shaken, elements, inner)
+    assert measures(both, elements)[0] <= measures(first, elements)[0]
+    assert regular_quads(both, elements) > regular_quads(first, elements)
