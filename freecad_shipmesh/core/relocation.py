@@ -202,6 +202,10 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     width = np.where(is_quad, 4, 3)
     element, corner = np.nonzero(elements >= 0)
     every = elements[element, corner]  # the node of each (element, corner)
+    by_node = np.argsort(every, kind="stable")  # every node's incidences side by side
+    node_starts = np.flatnonzero(np.r_[True, np.diff(every[by_node]) != 0])
+    node_of_start = every[by_node][node_starts]
+    element_by_node = element[by_node]
     keep = movable[every]
     element, corner, node = element[keep], corner[keep], every[keep]
     w = width[element]
@@ -267,8 +271,8 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
                 value = np.full(len(nodes), -np.inf)
                 value[owners[go]] = key[go]
                 highest = np.full(len(nodes), -np.inf)
-                np.maximum.at(highest, every, np.where(present, value[safe], -np.inf).max(
-                    axis=1)[np.nonzero(present)[0]])
+                highest[node_of_start] = np.maximum.reduceat(np.where(
+                    present, value[safe], -np.inf).max(axis=1)[element_by_node], node_starts)
                 go &= key >= highest[owners]
             nodes[owners[go]] = places[best[go], columns[go]]
             moves += int(go.sum())
