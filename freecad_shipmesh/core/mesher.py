@@ -781,8 +781,7 @@ def surface_scores(shots, known, defects=None):
         corners = np.concatenate([p[k] for p in points]).reshape(-1, 3)
         angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
         ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
-        good = np.all((angles >= quality.CS_MIN_ANGLE) & (angles <= quality.CS_MAX_ANGLE),
-                      axis=1) & (ratio >= limit)
+        good = quality.within_class_limits(angles.min(axis=1), angles.max(axis=1), ratio, limit)
         irregular = 0.0
         if width == 4:
             irregular = IRREGULAR_WEIGHT * ~np.all((angles > quality.REGULAR_MIN_ANGLE)

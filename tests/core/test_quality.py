@@ -112,6 +112,24 @@ def test_class_limits_are_inclusive():
     assert not q44.conforming[0]
 
 
+def test_the_mesher_chooses_faces_by_the_limits_the_report_measures():
+    """A 0.3 x 0.1 rectangle 1e5 mm from the origin: its edge ratio rounds 3e-12 under 1/3.
+    The report calls it conforming (the limits inclusive, quality.LIMIT_EPS), and so does the
+    face score by which the mesher picks among a face's meshes (core.mesher.surface_scores)."""
+    from freecad_shipmesh.core import mesher
+
+    x, y, w = 1e5 + 0.1, 0.2, 0.3
+    nodes = np.array([[x, y, 0.0], [x + w, y, 0.0], [x + w, y + w / 3, 0.0], [x, y + w / 3, 0.0]])
+    q = quality.element_quality(make_mesh(nodes, quads=[[0, 1, 2, 3]]))
+    assert q.edge_ratio[0] < quality.CS_QUAD_RATIO and q.conforming[0]
+    known = (np.arange(1, 5), nodes)  # the four corners as 1D mesh nodes, Gmsh tags 1-4
+    snapshot = (np.zeros(0, dtype=np.int64), np.zeros((0, 3)),
+                np.array([[1, 2, 3, 4]]), np.zeros((0, 3), dtype=np.int64))
+    defects = {}
+    mesher.surface_scores({7: snapshot}, known, defects)
+    assert defects == {7: 0}
+
+
 def test_regular_is_strict():
     assert not quality.element_quality(make_mesh(rhombus(80.0), quads=[[0, 1, 2, 3]])).regular[0]
     assert quality.element_quality(make_mesh(rhombus(80.5), quads=[[0, 1, 2, 3]])).regular[0]
