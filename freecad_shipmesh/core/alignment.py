@@ -28,6 +28,9 @@ def _side_curves(model, start, side):
 
 
 ALIGN_REGULARISATION = 1e-3  # weight pulling each node back to its uniform place
+ALIGN_PROXIMAL_STEPS = 1  # solves again, held at the last solution instead: the pull's bias
+# (1e-4 mm where a node aligns 15 mm away) goes, and a grid the alignment makes exact is exact
+# (G1's 150 x 50 mm quads measured 2e-7 under the edge ratio 1/3: 4 red elements)
 
 
 def span_height(sides, seg, length, a):
@@ -40,13 +43,25 @@ def span_height(sides, seg, length, a):
 
 
 def _least_squares_alignment(u0, node, movable, total, off, length, forward, fixed, pa, pb,
-                             weight_of_pair):
+                             weight_of_pair, proximal=ALIGN_PROXIMAL_STEPS):
     """Node places (0..1 along their curves) that best give every slot pa[e] the fraction
     1 - that of slot pb[e] (the two ends of a grid line across a mapped face; each weighted
     by span / height, so the error is one of shear angle), slightly held
-    at their uniform places u0 (so unconstrained nodes stay put): linear least squares, solved
+    at their uniform places u0 (so unconstrained nodes stay put), then `proximal` times at
+    the last solution: linear least squares, solved
     by conjugate gradients on the normal equations. A slot's fraction along its side is affine
     in its node's place: (off + length * (u or 1 - u)) / total, or fixed for a vertex."""
+    u = _held_least_squares(u0, node, movable, total, off, length, forward, fixed, pa, pb,
+                            weight_of_pair)
+    for _ in range(proximal):
+        u = _held_least_squares(u, node, movable, total, off, length, forward, fixed, pa, pb,
+                                weight_of_pair)
+    return u
+
+
+def _held_least_squares(u0, node, movable, total, off, length, forward, fixed, pa, pb,
+                        weight_of_pair):
+    """One least-squares solve of _least_squares_alignment, each node held at u0."""
     sign = np.where(forward > 0, 1.0, -1.0)
     alpha = np.where(movable, sign * length / total, 0.0)
     beta = np.where(movable, (off + np.where(forward > 0, 0.0, length)) / total, fixed)
