@@ -1129,7 +1129,7 @@ def relocate_nodes(model, snapshots, surfaces, known, workers=1, degenerate=None
     fixed = [s for s in fixed if gmsh.model.getType(2, s) == "Plane"]
     slides, groups = _slides(model, [s for s in chosen if len(snapshots[s][0])],
                              fixed + [s for s in chosen if not len(snapshots[s][0])])
-    if not slides and not chosen:
+    if not groups:  # no face with an inner node, no curve whose nodes may slide
         return 0
     cost = {g: sum(_element_count(snapshots[s]) for s in groups[g]) for g in groups}
     shares = [sorted(s for g in share for s in groups[g])
