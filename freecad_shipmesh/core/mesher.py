@@ -781,11 +781,9 @@ def surface_scores(shots, known, defects=None):
         corners = np.concatenate([p[k] for p in points]).reshape(-1, 3)
         angles, lengths, _, _ = metrics(corners, np.arange(len(corners)).reshape(-1, width))
         ratio = lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
-        good = quality.within_class_limits(angles.min(axis=1), angles.max(axis=1), ratio, limit)
-        irregular = 0.0
-        if width == 4:
-            irregular = IRREGULAR_WEIGHT * ~np.all((angles > quality.REGULAR_MIN_ANGLE)
-                                                   & (angles < quality.REGULAR_MAX_ANGLE), axis=1)
+        low, high = angles.min(axis=1), angles.max(axis=1)
+        good = quality.within_class_limits(low, high, ratio, limit)
+        irregular = IRREGULAR_WEIGHT * ~quality.regular_quads(low, high) if width == 4 else 0.0
         score += np.bincount(owner, weights=(~good) + weight + irregular,
                              minlength=len(surfaces))
         bad += np.bincount(owner, weights=~good, minlength=len(surfaces))
@@ -1238,13 +1236,13 @@ def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=(), re
     slide_tags = np.concatenate([o[0] for o in own]) if own else np.zeros(0, dtype=np.int64)
     slide_nodes = np.searchsorted(known[0], slide_tags)
     movable[slide_nodes] = True
+    places = np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))
     moved, moves = relocation.relocate(
         points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
-        slides=(slide_nodes, np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))),
-        degenerate=degenerate, regularity=regularity)
+        slides=(slide_nodes, places), degenerate=degenerate, regularity=regularity)
     slid = (slide_tags[:0], np.zeros((0, 3)), np.zeros(0))
     if own:
-        places, params = np.vstack([o[1] for o in own]), np.vstack([o[2] for o in own])
+        params = np.vstack([o[2] for o in own])
         went = np.flatnonzero(np.any(moved[slide_nodes] != points[slide_nodes], axis=1))
         took = np.argmin(np.linalg.norm(places[went] - moved[slide_nodes[went]][:, None], axis=2),
                          axis=1)  # the place each took, for its parameter on the curve

@@ -191,6 +191,12 @@ def within_class_limits(min_angle, max_angle, edge_ratio, ratio_limit):
             & (edge_ratio >= ratio_limit - LIMIT_EPS))
 
 
+def regular_quads(min_angle, max_angle):
+    """Whether quads are regular (DOMAIN.md's xi): every angle strictly between
+    REGULAR_MIN_ANGLE and REGULAR_MAX_ANGLE."""
+    return (min_angle > REGULAR_MIN_ANGLE) & (max_angle < REGULAR_MAX_ANGLE)
+
+
 def element_quality(mesh, options=None):
     """Measure every shell element of ``mesh`` (a ShellMesh); returns an ElementQuality.
 
@@ -222,12 +228,11 @@ def element_quality(mesh, options=None):
     edge_ratio = np.concatenate([q_ratio, t_ratio])
     eta_all = np.concatenate([eta(q_angle), np.full(n_tris, np.nan)])
 
-    conforming = within_class_limits(min_angle, max_angle, np.concatenate([q_ratio, t_ratio]),
+    conforming = within_class_limits(min_angle, max_angle, edge_ratio,
                                      np.repeat([CS_QUAD_RATIO, CS_TRIANGLE_RATIO],
                                                [n_quads, n_tris]))
     regular = np.zeros(n_quads + n_tris, dtype=bool)
-    regular[:n_quads] = (min_angle[:n_quads] > REGULAR_MIN_ANGLE) & (
-        max_angle[:n_quads] < REGULAR_MAX_ANGLE)
+    regular[:n_quads] = regular_quads(min_angle[:n_quads], max_angle[:n_quads])
     degenerate = np.zeros(n_quads + n_tris, dtype=bool)
     degenerate[n_quads:] = (min_angle[n_quads:] < options.degenerate_angle) | (
         t_ratio < options.degenerate_ratio)

@@ -11,9 +11,10 @@ and takes the one whose elements score best: non-conforming elements first, irre
 at a tenth (the mesher's own face score), the smallest class margin breaking ties; it never
 folds an element nor makes a degenerate triangle. Nodes that would move at once and share an
 element take turns (the larger gain first), so every accepted move is measured on the mesh it
-changes. Topology and element counts stay as they are; boundary nodes too, but for the nodes
-of a curve that bounds one face alone (an opening's outline, a free edge), which the mesher
-lets slide along it to places it gives.
+changes. Then, by the same score, the nodes of irregular quads do the same (the pass toward
+regular quads). Topology and element counts stay as they are; boundary nodes too, but for the
+nodes of a curve that bounds one or two faces (an opening's outline, a free edge, a strip
+line), which the mesher lets slide along it to places it gives.
 
 Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the nodes of every
 free planar face at once. docs/SIZING.md section 10 gives the measurements.
@@ -70,8 +71,7 @@ def _measures(points, is_quad, irregular_weight, degenerate):
         good = quality.within_class_limits(low, high, ratio, ratio_limit)
         s = (~good).astype(float) + FOLD_WEIGHT * ((high >= 180.0) | (low <= 0.0))
         if quads:
-            s += irregular_weight * ~((low > quality.REGULAR_MIN_ANGLE)
-                                      & (high < quality.REGULAR_MAX_ANGLE))
+            s += irregular_weight * ~quality.regular_quads(low, high)
         else:
             s += DEGENERATE_WEIGHT * ((low < degenerate[0]) | (ratio < degenerate[1]))
         score[pick] = s
@@ -134,6 +134,13 @@ def _places(nodes, here, slot, n, before, after, opposite, worst, count):
     return np.stack(places)
 
 
+def _runs(keys):
+    """(order, starts): `keys` sorted (stably) and where each run of equal keys begins, for
+    np.*.reduceat over the groups they make."""
+    order = np.argsort(keys, kind="stable")
+    return order, np.flatnonzero(np.r_[True, np.diff(keys[order]) != 0])
+
+
 def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
     """Scores and smallest margins (C, M) of the M nodes' patches with each node at each of
     the C places in turn: `patch` (P, 4, 3) the points of the elements of the nodes' incidences
@@ -144,8 +151,7 @@ def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
     margins = np.full((count, m), np.inf)
     chunk = max(1, EVALUATIONS // max(len(patch), 1))
     rows = np.arange(len(patch))
-    order = np.argsort(slot, kind="stable")  # each node's elements side by side, for reduceat
-    starts = np.flatnonzero(np.r_[True, np.diff(slot[order]) != 0])
+    order, starts = _runs(slot)  # each node's elements side by side
     for first in range(0, count, chunk):
         last = min(count, first + chunk)
         moved = np.repeat(patch[None], last - first, axis=0)
@@ -180,7 +186,7 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     ties between nodes of one element that would move at once (default: their index; the
     mesher passes Gmsh's node tags, so a face moves the same whatever else is passed);
     `slides` (node indices (S,), places (S, K, 3)) gives nodes that may move only to places of
-    their own (a node of a curve that bounds one face: along it); `degenerate`: the (angle,
+    their own (a node of a curve of one or two faces: along it); `degenerate`: the (angle,
     ratio) below which a triangle is degenerate (default MeshOptions'). The nodes of
     non-conforming elements and of the elements around them try _places; a node whose
     elements did not change since it last found nothing better is not tried again. With
@@ -202,8 +208,7 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     width = np.where(is_quad, 4, 3)
     element, corner = np.nonzero(elements >= 0)
     every = elements[element, corner]  # the node of each (element, corner)
-    by_node = np.argsort(every, kind="stable")  # every node's incidences side by side
-    node_starts = np.flatnonzero(np.r_[True, np.diff(every[by_node]) != 0])
+    by_node, node_starts = _runs(every)  # every node's incidences side by side
     node_of_start = every[by_node][node_starts]
     element_by_node = element[by_node]
     keep = movable[every]
