@@ -37,21 +37,54 @@ def _cross(a, b):
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
+def _cross3(a, b):
+    """a x b of vectors given as their three coordinate arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot3(a, b):
+    """a . b of vectors given as their three coordinate arrays, summed in the order numpy's
+    einsum sums them here (x and z, then y): the places relocation picks stay the same to the
+    bit as when it measured with einsum."""
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+
+
+def _least(values):
+    """Smallest of each row of (P, k): np.minimum column by column (min(axis=1) over so short
+    a row costs several times this)."""
+    least = values[:, 0]
+    for column in range(1, values.shape[1]):
+        least = np.minimum(least, values[:, column])
+    return least
+
+
+def _most(values):
+    """Largest of each row of (P, k), as _least."""
+    most = values[:, 0]
+    for column in range(1, values.shape[1]):
+        most = np.maximum(most, values[:, column])
+    return most
+
+
 def _angles_and_ratio(points):
     """Corner angles (deg, 0-360: signed against the normal of the first three corners, as
     core.quality measures them, so a reflex corner exceeds 180) and the shortest / longest
-    edge of (P, k, 3) elements."""
-    e1 = np.roll(points, -1, axis=1) - points
-    e2 = np.roll(points, 1, axis=1) - points
-    normal = _cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
-    corner = _cross(e1, e2)
-    side = np.einsum("pkc,pc->pk", corner, normal)
-    size = np.sqrt(np.einsum("pkc,pkc->pk", corner, corner))
-    sine = np.where(side < 0.0, -size, size) * (np.einsum("pc,pc->p", normal, normal) > 0)[:, None]
-    angle = np.degrees(np.arctan2(sine, np.einsum("pkc,pkc->pk", e1, e2)))
+    edge of (P, k, 3) elements. Written per coordinate: numpy's reductions over an axis of 3
+    or 4 and its einsum cost most of relocation's time on arrays this shape."""
+    k = points.shape[1]
+    q = np.ascontiguousarray(np.moveaxis(points, -1, 0))  # (3, P, k): x, y and z apart
+    following, preceding = np.r_[1:k, 0], np.r_[k - 1, 0:k - 1]
+    a = q[:, :, following] - q  # the edge to the next corner
+    b = q[:, :, preceding] - q  # and to the previous one
+    normal = _cross3(q[:, :, 1] - q[:, :, 0], q[:, :, 2] - q[:, :, 0])
+    corner = _cross3(a, b)
+    side = _dot3(corner, tuple(n[:, None] for n in normal))
+    size = np.sqrt(_dot3(corner, corner))
+    sine = np.where(side < 0.0, -size, size) * (_dot3(normal, normal) > 0)[:, None]
+    angle = np.degrees(np.arctan2(sine, _dot3(a, b)))
     angle = np.where(angle < 0.0, angle + 360.0, angle)
-    lengths = np.sqrt(np.einsum("pkc,pkc->pk", e1, e1))
-    return angle, lengths.min(axis=1) / np.maximum(lengths.max(axis=1), 1e-300)
+    lengths = np.sqrt(_dot3(a, a))
+    return angle, _least(lengths) / np.maximum(_most(lengths), 1e-300)
 
 
 def _measures(points, is_quad, irregular_weight, degenerate):
@@ -67,7 +100,7 @@ def _measures(points, is_quad, irregular_weight, degenerate):
         if not pick.any():
             continue
         angles, ratio = _angles_and_ratio(points[pick][:, :width])
-        low, high = angles.min(axis=1), angles.max(axis=1)
+        low, high = _least(angles), _most(angles)
         good = quality.within_class_limits(low, high, ratio, ratio_limit)
         s = (~good).astype(float) + FOLD_WEIGHT * ((high >= 180.0) | (low <= 0.0))
         if quads:
@@ -75,9 +108,9 @@ def _measures(points, is_quad, irregular_weight, degenerate):
         else:
             s += DEGENERATE_WEIGHT * ((low < degenerate[0]) | (ratio < degenerate[1]))
         score[pick] = s
-        margin[pick] = np.minimum.reduce([(low - quality.CS_MIN_ANGLE) / quality.CS_MIN_ANGLE,
-                                          (quality.CS_MAX_ANGLE - high) / quality.CS_MIN_ANGLE,
-                                          (ratio - ratio_limit) / ratio_limit])
+        margin[pick] = np.minimum(np.minimum((low - quality.CS_MIN_ANGLE) / quality.CS_MIN_ANGLE,
+                                             (quality.CS_MAX_ANGLE - high) / quality.CS_MIN_ANGLE),
+                                  (ratio - ratio_limit) / ratio_limit)
     return score, margin
 
 
@@ -141,29 +174,42 @@ def _runs(keys):
     return order, np.flatnonzero(np.r_[True, np.diff(keys[order]) != 0])
 
 
-def _tried(patch, is_quad, corner, slot, places, irregular_weight, degenerate):
+def _tried(patch, is_quad, corner, slot, places, active, irregular_weight, degenerate):
     """Scores and smallest margins (C, M) of the M nodes' patches with each node at each of
     the C places in turn: `patch` (P, 4, 3) the points of the elements of the nodes' incidences
-    (corner: the node's corner in it, slot: the node), measured in as few calls as memory
-    allows (small arrays cost numpy's overhead per call, not per element)."""
+    (corner: the node's corner in it, slot: the node). Only the (place, node) pairs `active`
+    (C, M) marks are measured (a sliding node's places off its curve are where it stands); the
+    others take the place-0 figures, so they are never better. Measured in as few calls as
+    memory allows (small arrays cost numpy's overhead per call, not per element), each node's
+    elements in the order given, so its score sums as it always did."""
     count, m = len(places), places.shape[1]
-    scores = np.zeros(count * m)
+    scores = np.zeros((count, m))
     margins = np.full((count, m), np.inf)
-    chunk = max(1, EVALUATIONS // max(len(patch), 1))
-    rows = np.arange(len(patch))
-    order, starts = _runs(slot)  # each node's elements side by side
-    for first in range(0, count, chunk):
-        last = min(count, first + chunk)
-        moved = np.repeat(patch[None], last - first, axis=0)
-        moved[:, rows, corner] = places[first:last][:, slot]
-        moved[:, ~is_quad, 3] = moved[:, ~is_quad, 0]
-        s, margin = _measures(moved.reshape(-1, 4, 3), np.tile(is_quad, last - first),
-                              irregular_weight, degenerate)
-        at = (np.arange(first, last)[:, None] * m + slot[None, :]).ravel()
-        scores += np.bincount(at, weights=s, minlength=count * m)
-        margins[first:last, slot[order[starts]]] = np.minimum.reduceat(
-            margin.reshape(last - first, -1)[:, order], starts, axis=1)
-    return scores.reshape(count, m), margins
+    order, starts = _runs(slot)  # each node's elements side by side (slot runs 0 .. M-1)
+    sizes = np.diff(np.r_[starts, len(slot)])
+    pair_place, pair_node = np.nonzero(active)
+    rows = np.cumsum(sizes[pair_node])  # the elements measured up to each pair's end
+    first = 0
+    while first < len(pair_node):
+        last = max(first + 1, int(np.searchsorted(rows, rows[first] - sizes[pair_node[first]]
+                                                  + EVALUATIONS, side="right")))
+        node, place = pair_node[first:last], pair_place[first:last]
+        size = sizes[node]
+        begin = np.cumsum(size) - size  # each pair's first row in this batch
+        pair = np.repeat(np.arange(len(node)), size)
+        incidence = order[np.repeat(starts[node], size) + np.arange(len(pair)) - begin[pair]]
+        moved = patch[incidence]
+        moved[np.arange(len(pair)), corner[incidence]] = places[place[pair], node[pair]]
+        quad = is_quad[incidence]
+        moved[~quad, 3] = moved[~quad, 0]
+        s, margin = _measures(moved, quad, irregular_weight, degenerate)
+        scores[place, node] = np.bincount(pair, weights=s, minlength=len(node))
+        margins[place, node] = np.minimum.reduceat(margin, begin)
+        first = last
+    idle = ~active
+    scores[idle] = np.broadcast_to(scores[0], scores.shape)[idle]
+    margins[idle] = np.broadcast_to(margins[0], margins.shape)[idle]
+    return scores, margins
 
 
 EVALUATIONS = 200000  # element measurements per call of _tried's (about 40 MB of points)
@@ -249,13 +295,15 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
             np.minimum.at(lowest, slot, margin_now)
             places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
                              margin_now <= lowest[slot], count)
+            active = np.ones(places.shape[:2], dtype=bool)
             sliding = np.flatnonzero(slide[owners] >= 0)
             if len(sliding):  # along their curve only: the other places stay where they stand
                 places[:, sliding] = nodes[owners[sliding]]
                 along = slide_places[slide[owners[sliding]]]
                 places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
-            scores, margins = _tried(points[e], is_quad[e], k, slot, places, irregular_weight,
-                                     degenerate)
+                active[1 + along.shape[1]:, sliding] = False
+            scores, margins = _tried(points[e], is_quad[e], k, slot, places, active,
+                                     irregular_weight, degenerate)
             columns = np.arange(len(owners))
             best = np.zeros(len(owners), dtype=np.int64)
             for j in range(1, len(places)):
