@@ -407,6 +407,20 @@ def loose_ended(model, candidates, target):
     return loose
 
 
+def _widest(side, seg, length):
+    """The curve of a side that takes the next segment: the one of widest spacing; among
+    curves of equal spacing (a deck edge's 750 mm bays at 5 segments each), the one nearest
+    the side's middle, so that raises land symmetrically whichever corner the side starts at
+    and two parallel edges of a chain of strips (a girder's deck and bottom edges) get the same
+    counts bay by bay, which its strip lines' nodes can then follow unsheared."""
+    spacing = [length[c] / seg[c] for c in side]
+    widest = max(spacing)
+    ends = np.cumsum([length[c] for c in side])
+    middle = 0.5 * ends[-1]
+    ties = [k for k, x in enumerate(spacing) if x >= widest * (1.0 - 1e-9)]
+    return side[min(ties, key=lambda k: abs(ends[k] - 0.5 * length[side[k]] - middle))]
+
+
 def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=None):
     """Segments per curve: length / target, then raised until opposite sides of every mapped
     face have equal sums and no mapped element is more than MAX_ASPECT times longer than wide.
@@ -484,7 +498,7 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
                     nb = sum(seg[c] for c in sides[b])
                     if na != nb:
                         small, big = (sides[a], sides[b]) if na < nb else (sides[b], sides[a])
-                        c = max(small, key=lambda c: length[c] / seg[c])
+                        c = _widest(small, seg, length)
                         across = 0.5 * sum(length[x] for j in (a + 1, (a + 3) % 4)
                                            for x in sides[j])
                         if not raise_(c, across, min(length[x] / seg[x] for x in big)):
@@ -503,7 +517,7 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
                     dv = (lengths[1] + lengths[3]) / (counts[1] + counts[3])
                 if du > MAX_ASPECT * dv or dv > MAX_ASPECT * du:
                     pair = (0, 2) if du > dv else (1, 3)
-                    longest = [max(sides[j], key=lambda c: length[c] / seg[c]) for j in pair]
+                    longest = [_widest(sides[j], seg, length) for j in pair]
                     # a ring block lies in its opening's neighbourhood (its depth across)
                     if not all(raise_(c, 0.0 if s in spans else None) for c in longest):
                         broken[s] = "chain"

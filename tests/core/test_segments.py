@@ -85,3 +85,26 @@ def test_a_sliver_is_left_free_instead_of_refining_its_neighbours():
     seg, active = mesher.solve_segments(model, {1: square, 2: sliver}, target, None)
     assert set(active) == {1}
     assert seg[2] == seg[4] == 7
+
+
+def test_raises_land_on_the_same_bays_of_both_edges_of_a_girder_whichever_way_they_run():
+    """A girder web of two strips between a deck edge and a bottom edge, each of four 750 mm
+    bays (5 segments at 150 mm), and a strip line that asks 22: both edges take two raises.
+    Taken from the middle out (mesher._widest), they land on the same bays of both edges, so the
+    strip line's nodes can follow both unsheared; the first curves in side order instead gave
+    6, 6, 5, 5 on the deck edge and 5, 5, 6, 6 on the bottom edge, listed from its other end
+    (G1's girders 5, 8 and 57: sheared 50 degrees, meshed free)."""
+    length = {c: 750.0 for c in (1, 2, 3, 4, 6, 7, 8, 9)}
+    length.update({5: 3000.0, 10: 112.5, 11: 112.5, 12: 112.5, 13: 112.5})
+    model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
+    upper = ([20, 21, 22, 23], [[1, 2, 3, 4], [10], [5], [11]])  # deck edge from x = 0
+    lower = ([23, 22, 24, 25], [[5], [12], [9, 8, 7, 6], [13]])  # bottom edge from x = 3000
+
+    def asks(c):
+        return 3000.0 / 22 if c == 5 else SIZE
+
+    seg, active = mesher.solve_segments(model, {1: upper, 2: lower}, asks, None)
+    assert set(active) == {1, 2} and seg[5] == 22
+    deck, bottom = [seg[c] for c in (1, 2, 3, 4)], [seg[c] for c in (6, 7, 8, 9)]
+    assert sum(deck) == sum(bottom) == 22
+    assert deck == bottom == [5, 6, 6, 5]
