@@ -434,7 +434,8 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
     reasons = {} if reasons is None else reasons
     size = {int(c): target(int(c)) for c in model.curves}
     floor = {c: sizing.floor_of(target, c) for c in size}
-    start = {c: max(1, int(round(length[c] / size[c]))) for c in size}
+    rule = getattr(target, "rule", {})
+    start = {c: sizing.segment_count(length[c], size[c], rule.get(c)) for c in size}
     active = dict(mapped)
     pairs = {s: ((0, 2),) if s in loose else ((0, 2), (1, 3)) for s in active}
     fine = getattr(target, "fine", min(size.values(), default=1.0))

@@ -164,6 +164,19 @@ def narrow_faces(sizes, length, candidates, loose=(), spans=None):
 CLASS_ASPECT = 3.0  # the class limit on a quad's longest / shortest edge (DOMAIN.md)
 
 
+def segment_count(length, size, rule=None):
+    """A curve's starting segment count: its length over its size, rounded, at least 1. A
+    narrow face's long side (rule 4: its size is MAX_ASPECT times the width) takes one more
+    where rounding down would leave its spacing past CLASS_ASPECT times the width, so that
+    its elements would break the class aspect for certain (a 30 mm flange's 1,000 mm piece
+    between two junctions: 11 segments of 90.9 mm, edge ratio 0.33)."""
+    count = max(1, int(round(length / size)))
+    if rule == "narrow face" and length / count > size * (CLASS_ASPECT / MAX_ASPECT) * (
+            1.0 + 1e-9):
+        count += 1
+    return count
+
+
 def element_floor(area, side_lengths, coarse, max_aspect=CLASS_ASPECT):
     """The fewest elements this model and the class rules allow a face: none larger than the
     coarse size and, on a face of 4 sides (`side_lengths` in loop order; None for any other

@@ -42,28 +42,31 @@ def mesh_seed(seed, outdir, plates=PLATES, options=None, **model_args):
 # The corpus invariants (lambda >= 95, element_density <= 1.0) are not met yet: on these seeds
 # the mesher reaches (lambda, density) of (floor + 1.0, ceiling - 0.1) today, and a change that
 # worsens a seed beyond them fails. Raise a seed's floor when the mesher improves it.
+# Seed 1's ceiling went 4.47 -> 4.59 with the rounding of narrow faces' pieces
+# (sizing.segment_count): its flanges' red 31 -> 9, and the extra segments carried 205
+# elements into its webs and plating (density 4.37 -> 4.49, lambda 94.04 -> 94.72).
 MEASURED = {
-    0: (94.8, 3.13),
-    1: (93.0, 4.47),
-    2: (93.8, 3.63),
+    0: (95.1, 3.13),
+    1: (93.7, 4.59),
+    2: (93.9, 3.63),
     3: (94.4, 2.14),
-    4: (92.1, 1.00),
-    5: (92.8, 1.29),
-    6: (94.5, 2.42),
+    4: (92.5, 1.00),
+    5: (93.4, 1.29),
+    6: (94.7, 2.42),
     7: (94.7, 0.91),
-    8: (94.0, 1.83),
-    9: (93.2, 3.99),
-    10: (94.6, 2.16),
-    11: (93.9, 0.98),
+    8: (94.2, 1.83),
+    9: (93.4, 3.99),
+    10: (94.9, 2.16),
+    11: (94.0, 0.98),
     12: (95.4, 1.22),
     13: (96.3, 1.68),
     14: (94.9, 2.21),
-    15: (95.1, 1.29),
+    15: (95.2, 1.29),
     16: (93.8, 1.03),
-    17: (93.2, 2.59),
-    18: (89.9, 0.89),
+    17: (93.4, 2.59),
+    18: (90.8, 0.89),
     19: (95.4, 0.92),
-    28: (89.6, 1.27)
+    28: (89.9, 1.27)
 }
 BROKEN_CHECKS = {}  # seeds whose mesh fails a conformity check: strict xfails, so a fix shows
 # (1: hanging nodes where 80 mm webs ended inside a frame's top strip, and 28: a zero-area

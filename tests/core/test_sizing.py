@@ -178,3 +178,31 @@ def test_a_short_end_shared_with_a_wider_face_still_breaks_the_chain():
     seg, active = mesher.solve_segments(model, candidates, sizes, None, (), reasons)
     assert reasons == {1: "chain"} and set(active) == {2}
     assert seg[2] == 1
+
+
+def test_a_narrow_face_piece_rounds_up_only_where_rounding_would_break_the_class_aspect():
+    """Rule 4 gives a 30 mm flange's long sides 2.9 x 30 = 87 mm. Rounded to nearest, a
+    1,000 mm piece between two junctions takes 11 segments of 90.9 mm: 3.03 times the width,
+    red for certain. It takes 12; a 3,000 mm curve at 34 segments of 88.2 mm (2.94 times) keeps
+    its count, and a curve of another rule rounds as always."""
+    size = sizing.MAX_ASPECT * 30.0
+    assert sizing.segment_count(1000.0, size, "narrow face") == 12
+    assert sizing.segment_count(1000.0, size, "coarse") == 11
+    assert sizing.segment_count(3000.0, size, "narrow face") == 34
+    assert sizing.segment_count(10.0, size, "narrow face") == 1
+
+
+def test_a_flange_split_by_junctions_keeps_every_piece_within_the_class_aspect():
+    """A 30 mm flange 3,000 mm long, one long side whole, the other in three 1,000 mm pieces
+    (plates meeting its edge): every piece's spacing stays within 3 x 30 mm after the solve
+    (rounded to nearest: 12, 11, 11 segments against the whole side's 34, two pieces red)."""
+    length = {1: 3000.0, 2: 30.0, 3: 1000.0, 4: 1000.0, 5: 1000.0, 6: 30.0}
+    straight = {c: True for c in length}
+    model = types.SimpleNamespace(length=length, curves=np.array(sorted(length)))
+    candidates = {1: ([1, 2, 3, 4], [[1], [2], [3, 4, 5], [6]])}
+    sizes = sizing.curve_sizes(model.curves, straight, None, 150.0, 225.0)
+    assert sizing.narrow_faces(sizes, model.length, candidates) == {1}
+    seg, active = mesher.solve_segments(model, dict(candidates), sizes, None)
+    assert set(active) == {1}
+    assert seg[1] == seg[3] + seg[4] + seg[5]
+    assert max(length[c] / seg[c] for c in (1, 3, 4, 5)) <= sizing.CLASS_ASPECT * 30.0
