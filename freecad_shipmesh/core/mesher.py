@@ -1170,8 +1170,8 @@ SLIDE_STEPS = (0.125, 0.25, 0.375)  # of the gap to either neighbour along the c
 def _slides(model, faces, fixed=()):
     """Where the inner nodes of the curves that only `faces` and `fixed` bound may slide along
     them, SLIDE_STEPS of the way toward either neighbour: curves of one face (an opening's
-    outline, a free edge) or of two (a strip line, a seam of two plates in one plane), no rod on
-    them, not embedded. Returns ({face: (tags (S,), places (S, K, 3), parameters (S, K))},
+    outline, a free edge) or of two (a strip line, a seam of two plates in one plane, a
+    stiffener's line: its beam nodes stay on it), not embedded. Returns ({face: (tags (S,), places (S, K, 3), parameters (S, K))},
     {group: its faces}): a curve of two faces is its first face's, and the faces so joined form
     one group (relocated in one share, as one mesh); a `fixed` face joins a group only through
     such a curve."""
@@ -1194,8 +1194,7 @@ def _slides(model, faces, fixed=()):
         tags_, places, params = [], [], []
         for c in sorted({abs(c) for c in model.surface_curves[s]}):
             owners = bounding[c]
-            if (len(owners) > 2 or not owners <= chosen or min(owners) != s or c in embedded
-                    or model.curve_rod.get(c) is not None):
+            if len(owners) > 2 or not owners <= chosen or min(owners) != s or c in embedded:
                 continue
             tags, _, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
             if not len(tags):

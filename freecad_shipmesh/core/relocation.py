@@ -14,7 +14,7 @@ element take turns (the larger gain first), so every accepted move is measured o
 changes. Then, by the same score, the nodes of irregular quads do the same (the pass toward
 regular quads). Topology and element counts stay as they are; boundary nodes too, but for the
 nodes of a curve that bounds one or two faces (an opening's outline, a free edge, a strip
-line), which the mesher lets slide along it to places it gives.
+line, a stiffener's line), which the mesher lets slide along it to places it gives.
 
 Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the nodes of every
 free planar face at once. docs/SIZING.md section 10 gives the measurements.

@@ -304,10 +304,11 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
 
 def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
     """Relocation (core.relocation, after every face is meshed) moves inner nodes of free
-    planar faces, and nodes of the curves that bound one or two faces (no rod) along them: the
-    same elements on the same node numbers, every other node of the 1D mesh where it was
-    (junctions of three faces or more, the curves' ends, beam nodes), a slid node still between
-    its neighbours on its curve, fewer non-conforming elements, and a mesh that still conforms."""
+    planar faces, and nodes of the curves that bound one or two faces along them (a stiffener's
+    line too: its beams keep their nodes, on it): the same elements and beams on the same node
+    numbers, every other node of the 1D mesh where it was (junctions of three faces or more,
+    the curves' ends, a beam's ends), a slid node still between its neighbours on its curve,
+    fewer non-conforming elements, and a mesh that still conforms."""
     dictionary, refined = small_sample
     moved, info = mesh(refined, processes=2)
     plain, info_plain = mesh(refined, processes=2, node_relocation=False)
@@ -319,8 +320,9 @@ def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sa
     edges, uses = np.unique(np.sort(np.vstack(shells), axis=1), axis=0, return_counts=True)
     junction = {tuple(e) for e in edges[uses >= 3]}  # element edges of three faces or more
     degree = np.bincount(plain.curve_edges.ravel(), minlength=len(plain.nodes))
+    beam_degree = np.bincount(plain.beams.ravel(), minlength=len(plain.nodes))
     held = np.unique([n for e in np.sort(plain.curve_edges, axis=1) if tuple(e) in junction
-                      for n in e] + np.unique(plain.beams).tolist()
+                      for n in e] + np.flatnonzero((beam_degree > 0) & (beam_degree != 2)).tolist()
                      + np.flatnonzero((degree > 0) & (degree != 2)).tolist())
     assert len(held) and np.array_equal(moved.nodes[held], plain.nodes[held])
     went = np.flatnonzero(np.any(moved.nodes != plain.nodes, axis=1) & (degree == 2))
@@ -339,6 +341,7 @@ def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sa
     assert straight
     between_two = {n for e in ends if tuple(e) in {tuple(x) for x in edges[uses == 2]} for n in e}
     assert between_two & set(went.tolist())  # a strip line's nodes, shared by two faces, slid
+    assert np.intersect1d(went, plain.beams).size  # a stiffener's nodes slid along it
     on_curves = np.unique(plain.curve_edges)
     slid = np.any(moved.nodes[on_curves] != plain.nodes[on_curves], axis=1)
     assert np.count_nonzero(np.any(moved.nodes != plain.nodes, axis=1)) > np.count_nonzero(slid)
