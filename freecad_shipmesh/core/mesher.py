@@ -1171,8 +1171,9 @@ def _slides(model, faces, fixed=()):
     """Where the inner nodes of the curves that only `faces` and `fixed` bound may slide along
     them, SLIDE_STEPS of the way toward either neighbour: curves of one face (an opening's
     outline, a free edge) or of two (a strip line, a seam of two plates in one plane, a
-    stiffener's line: its beam nodes stay on it), not embedded. Returns ({face: (tags (S,), places (S, K, 3), parameters (S, K))},
-    {group: its faces}): a curve of two faces is its first face's, and the faces so joined form
+    stiffener's line: its beam nodes stay on it), not embedded. Returns ({face: (tags (S,),
+    places (S, K, 3), parameters (S, K))}, {group: its faces}): a curve of two faces is its
+    first face's, and the faces so joined form
     one group (relocated in one share, as one mesh); a `fixed` face joins a group only through
     such a curve."""
     bounding = collections.defaultdict(set)
