@@ -1173,9 +1173,8 @@ def _slides(model, faces, fixed=()):
     outline, a free edge) or of two (a strip line, a seam of two plates in one plane, a
     stiffener's line: its beam nodes stay on it), not embedded. Returns ({face: (tags (S,),
     places (S, K, 3), parameters (S, K))}, {group: its faces}): a curve of two faces is its
-    first face's, and the faces so joined form
-    one group (relocated in one share, as one mesh); a `fixed` face joins a group only through
-    such a curve."""
+    first face's, and the faces so joined form one group (relocated in one share, as one
+    mesh); a `fixed` face joins a group only through such a curve."""
     bounding = collections.defaultdict(set)
     for s in model.surfaces:
         for c in model.surface_curves[int(s)]:

@@ -30,16 +30,14 @@ FOLD_WEIGHT = 1000.0  # a folded element (a corner at 180 degrees or more) is ne
 DEGENERATE_WEIGHT = 10.0  # nor a degenerate triangle (the report's sign of a geometry error)
 
 
-def _cross(a, b):
-    """a x b over the last axis (numpy's cross costs several times this on small arrays)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
-
-
 def _cross3(a, b):
     """a x b of vectors given as their three coordinate arrays."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _cross(a, b):
+    """a x b over the last axis (numpy's cross costs several times this on small arrays)."""
+    return np.stack(_cross3(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)), axis=-1)
 
 
 def _dot3(a, b):

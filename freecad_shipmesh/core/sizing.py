@@ -10,7 +10,8 @@ target size is the smallest that these rules give it (each rule named as the rep
    ``opening_segments`` segments per full circle.
 4. ``narrow face``: the long sides of a narrow mapped face (a web strip of 20 mm, a flange half
    of 50 mm) take MAX_ASPECT times the spacing across the face, so its elements stay within the
-   class aspect limit without refining anything else.
+   class aspect limit without refining anything else; a piece of such a side rounds its count
+   up where rounding to nearest would break that limit (segment_count).
 5. ``ring``: the diagonals of an opening's ring (core.rings) take the minimum size: the ring's
    elements beside the outline are about as deep as the outline's are long.
 
