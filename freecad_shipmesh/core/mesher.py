@@ -434,8 +434,12 @@ def solve_segments(model, mapped, target, max_skew=MAX_SKEW, loose=(), reasons=N
     reasons = {} if reasons is None else reasons
     size = {int(c): target(int(c)) for c in model.curves}
     floor = {c: sizing.floor_of(target, c) for c in size}
+    # a ring block's size is set from its least depth, not its elements' width: its counts
+    # round as any curve's (sizing.segment_count's rounding up is for strips)
+    rings = {c for s in spans if s in mapped for side in mapped[s][1] for c in side}
     rule = getattr(target, "rule", {})
-    start = {c: sizing.segment_count(length[c], size[c], rule.get(c)) for c in size}
+    start = {c: sizing.segment_count(length[c], size[c], None if c in rings else rule.get(c))
+             for c in size}
     active = dict(mapped)
     pairs = {s: ((0, 2),) if s in loose else ((0, 2), (1, 3)) for s in active}
     fine = getattr(target, "fine", min(size.values(), default=1.0))
