@@ -232,7 +232,7 @@ class MeshOptions:
         "move the inner nodes of non-conforming elements of free planar faces, one at a time, "
         "to where their elements best meet the class limits (angles 45-135 degrees, edge "
         "ratio), and slide the nodes of a curve of one or two faces (an opening's outline, a "
-        "free edge, a strip line; no rod, no junction) along it (core.relocation)")
+        "free edge, a strip line, a stiffener's line; no junction) along it (core.relocation)")
     regularity_pass: bool = _option(
         True, "--no-regularity-pass", SWITCH,
         "after node relocation, move the nodes of irregular quads (an angle outside 80-100 "

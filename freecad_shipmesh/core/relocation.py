@@ -20,6 +20,8 @@ Plain numpy over flat arrays; the mesher (core.mesher.relocate_nodes) passes the
 free planar face at once. docs/SIZING.md section 10 gives the measurements.
 """
 
+import dataclasses
+
 import numpy as np
 
 from . import quality
@@ -97,7 +99,7 @@ def _measures(points, is_quad, irregular_weight, degenerate):
         pick = is_quad if quads else ~is_quad
         if not pick.any():
             continue
-        angles, ratio = _angles_and_ratio(points[pick][:, :width])
+        angles, ratio = _angles_and_ratio(points[pick, :width])
         low, high = _least(angles), _most(angles)
         good = quality.within_class_limits(low, high, ratio, ratio_limit)
         s = (~good).astype(float) + FOLD_WEIGHT * ((high >= 180.0) | (low <= 0.0))
@@ -245,6 +247,7 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
         degenerate = (defaults.degenerate_angle, defaults.degenerate_ratio)
     rank = np.arange(len(nodes)) if rank is None else np.asarray(rank)
     slide = np.full(len(nodes), -1, dtype=np.int64)
+    slide_places = None
     if slides is not None and len(slides[0]):
         slide[np.asarray(slides[0])] = np.arange(len(slides[0]))
         slide_places = np.asarray(slides[1], dtype=float)
@@ -253,16 +256,18 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     element, corner = np.nonzero(elements >= 0)
     every = elements[element, corner]  # the node of each (element, corner)
     by_node, node_starts = _runs(every)  # every node's incidences side by side
-    node_of_start = every[by_node][node_starts]
-    element_by_node = element[by_node]
     keep = movable[every]
-    element, corner, node = element[keep], corner[keep], every[keep]
+    element, corner = element[keep], corner[keep]
     w = width[element]
-    before = elements[element, (corner - 1) % w]
-    after = elements[element, (corner + 1) % w]
-    opposite = np.where(w == 4, elements[element, (corner + 2) % 4], -1)
-    safe = np.maximum(elements, 0)
-    present = elements >= 0
+    mesh = _Mesh(elements=elements, safe=np.maximum(elements, 0), present=elements >= 0,
+                 is_quad=is_quad, movable=movable, element=element, corner=corner,
+                 node=every[keep], before=elements[element, (corner - 1) % w],
+                 after=elements[element, (corner + 1) % w],
+                 opposite=np.where(w == 4, elements[element, (corner + 2) % 4], -1),
+                 node_of_start=every[by_node][node_starts],
+                 element_by_node=np.nonzero(elements >= 0)[0][by_node],
+                 node_starts=node_starts, slide=slide, slide_places=slide_places, rank=rank,
+                 irregular_weight=irregular_weight, degenerate=degenerate)
     moves = 0
     passes = [(1.0, sweeps)]  # toward the class limits, then (the same score) toward regular
     if regularity and irregular_weight > 0:
@@ -270,65 +275,104 @@ def relocate(nodes, elements, movable, irregular_weight=0.1, sweeps=RELOCATION_S
     for threshold, rounds in passes:
         fresh = np.ones(len(nodes), dtype=bool)  # elements changed since the node was tried
         for _ in range(rounds):
-            points = nodes[safe]
-            points[~is_quad, 3] = points[~is_quad, 0]
-            score, _ = _measures(points, is_quad, irregular_weight, degenerate)
-            near = np.zeros(len(nodes), dtype=bool)
-            bad = score >= threshold - 1e-12
-            near[elements[bad][present[bad]]] = True
-            near &= movable
-            if threshold >= 1.0:  # the elements round a bad one too, reached through its free
-                # nodes only (a face's moves never depend on its neighbours'); an irregular
-                # quad's own nodes only (the ring round it gained nothing on the corpus)
-                around = (near[safe] & present).any(axis=1)
-                near[elements[around][present[around]]] = True
-            at = near[node] & fresh[node]
-            if not at.any():
+            moved = _sweep(nodes, fresh, threshold, mesh)
+            if moved is None:
                 break
-            e, k, n = element[at], corner[at], node[at]
-            owners, slot = np.unique(n, return_inverse=True)
-            count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
-            _, margin_now = _measures(points[e], is_quad[e], irregular_weight, degenerate)
-            lowest = np.full(len(owners), np.inf)
-            np.minimum.at(lowest, slot, margin_now)
-            places = _places(nodes, nodes[owners], slot, n, before[at], after[at], opposite[at],
-                             margin_now <= lowest[slot], count)
-            active = np.ones(places.shape[:2], dtype=bool)
-            sliding = np.flatnonzero(slide[owners] >= 0)
-            if len(sliding):  # along their curve only: the other places stay where they stand
-                places[:, sliding] = nodes[owners[sliding]]
-                along = slide_places[slide[owners[sliding]]]
-                places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
-                active[1 + along.shape[1]:, sliding] = False
-            scores, margins = _tried(points[e], is_quad[e], k, slot, places, active,
-                                     irregular_weight, degenerate)
-            columns = np.arange(len(owners))
-            best = np.zeros(len(owners), dtype=np.int64)
-            for j in range(1, len(places)):
-                b_score, b_margin = scores[best, columns], margins[best, columns]
-                better = (scores[j] < b_score - 1e-9) | ((np.abs(scores[j] - b_score) <= 1e-9)
-                                                         & (margins[j] > b_margin + 1e-6))
-                best[better] = j
-            fresh[owners] = False
-            want = best > 0
-            if not want.any():
-                break
-            gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
-                margins[best, columns] - margins[0], 1.0)
-            # an independent set: a node moves if its gain, then its rank, beats those of every
-            # other node of its elements that wants to move, so each move is measured as it lands
-            go = want.copy()
-            for key in (gain, rank[owners]):
-                value = np.full(len(nodes), -np.inf)
-                value[owners[go]] = key[go]
-                highest = np.full(len(nodes), -np.inf)
-                highest[node_of_start] = np.maximum.reduceat(np.where(
-                    present, value[safe], -np.inf).max(axis=1)[element_by_node], node_starts)
-                go &= key >= highest[owners]
-            nodes[owners[go]] = places[best[go], columns[go]]
-            moves += int(go.sum())
-            touched = np.zeros(len(nodes), dtype=bool)
-            touched[owners[go]] = True
-            changed = (touched[safe] & present).any(axis=1)
-            fresh[elements[changed][present[changed]]] = True
+            moves += moved
     return nodes, moves
+
+
+@dataclasses.dataclass
+class _Mesh:
+    """What every sweep of relocate reads: the elements, the incidences of the movable nodes
+    (element, corner, node and the corner's neighbours), every node's incidences grouped for
+    the independent set, the sliding nodes' places and the score's parameters."""
+
+    elements: np.ndarray
+    safe: np.ndarray
+    present: np.ndarray
+    is_quad: np.ndarray
+    movable: np.ndarray
+    element: np.ndarray
+    corner: np.ndarray
+    node: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
+    opposite: np.ndarray
+    node_of_start: np.ndarray
+    element_by_node: np.ndarray
+    node_starts: np.ndarray
+    slide: np.ndarray
+    slide_places: object
+    rank: np.ndarray
+    irregular_weight: float
+    degenerate: tuple
+
+
+def _sweep(nodes, fresh, threshold, m):
+    """One round of relocate: the nodes of elements scoring `threshold` or more (and, toward
+    the class limits, of the elements round them) whose elements changed since they were last
+    tried (`fresh`) try their places, and an independent set of those that gain moves. Updates
+    `nodes` and `fresh` in place; returns the moves, or None when the pass is done."""
+    elements, safe, present, is_quad = m.elements, m.safe, m.present, m.is_quad
+    points = nodes[safe]
+    points[~is_quad, 3] = points[~is_quad, 0]
+    score, _ = _measures(points, is_quad, m.irregular_weight, m.degenerate)
+    near = np.zeros(len(nodes), dtype=bool)
+    bad = score >= threshold - 1e-12
+    near[elements[bad][present[bad]]] = True
+    near &= m.movable
+    if threshold >= 1.0:  # the elements round a bad one too, reached through its free nodes
+        # only (a face's moves never depend on its neighbours'); an irregular quad's own nodes
+        # only (the ring round it gained nothing on the corpus)
+        around = (near[safe] & present).any(axis=1)
+        near[elements[around][present[around]]] = True
+    at = near[m.node] & fresh[m.node]
+    if not at.any():
+        return None
+    e, k, n = m.element[at], m.corner[at], m.node[at]
+    owners, slot = np.unique(n, return_inverse=True)
+    count = np.bincount(slot, minlength=len(owners)).astype(float)[:, None]
+    _, margin_now = _measures(points[e], is_quad[e], m.irregular_weight, m.degenerate)
+    lowest = np.full(len(owners), np.inf)
+    np.minimum.at(lowest, slot, margin_now)
+    places = _places(nodes, nodes[owners], slot, n, m.before[at], m.after[at], m.opposite[at],
+                     margin_now <= lowest[slot], count)
+    active = np.ones(places.shape[:2], dtype=bool)
+    sliding = np.flatnonzero(m.slide[owners] >= 0)
+    if len(sliding):  # along their curve only: the other places stay where they stand
+        places[:, sliding] = nodes[owners[sliding]]
+        along = m.slide_places[m.slide[owners[sliding]]]
+        places[1:1 + along.shape[1], sliding] = along.transpose(1, 0, 2)
+        active[1 + along.shape[1]:, sliding] = False
+    scores, margins = _tried(points[e], is_quad[e], k, slot, places, active,
+                             m.irregular_weight, m.degenerate)
+    columns = np.arange(len(owners))
+    best = np.zeros(len(owners), dtype=np.int64)
+    for j in range(1, len(places)):
+        b_score, b_margin = scores[best, columns], margins[best, columns]
+        better = (scores[j] < b_score - 1e-9) | ((np.abs(scores[j] - b_score) <= 1e-9)
+                                                 & (margins[j] > b_margin + 1e-6))
+        best[better] = j
+    fresh[owners] = False
+    want = best > 0
+    if not want.any():
+        return None
+    gain = (scores[0] - scores[best, columns]) + 1e-3 * np.minimum(
+        margins[best, columns] - margins[0], 1.0)
+    # an independent set: a node moves if its gain, then its rank, beats those of every other
+    # node of its elements that wants to move, so each move is measured as it lands
+    go = want.copy()
+    for key in (gain, m.rank[owners]):
+        value = np.full(len(nodes), -np.inf)
+        value[owners[go]] = key[go]
+        highest = np.full(len(nodes), -np.inf)
+        highest[m.node_of_start] = np.maximum.reduceat(np.where(
+            present, value[safe], -np.inf).max(axis=1)[m.element_by_node], m.node_starts)
+        go &= key >= highest[owners]
+    nodes[owners[go]] = places[best[go], columns[go]]
+    touched = np.zeros(len(nodes), dtype=bool)
+    touched[owners[go]] = True
+    changed = (touched[safe] & present).any(axis=1)
+    fresh[elements[changed][present[changed]]] = True
+    return int(go.sum())
