@@ -145,8 +145,7 @@ def test_a_boundary_node_slides_only_to_the_places_it_is_given():
 def regular_quads(nodes, elements):
     """The quads with every angle strictly between 80 and 100 degrees (DOMAIN.md's xi)."""
     angles = quality.quad_metrics(nodes, elements[:, :4])[0]
-    return int(np.count_nonzero((angles.min(axis=1) > quality.REGULAR_MIN_ANGLE)
-                                & (angles.max(axis=1) < quality.REGULAR_MAX_ANGLE)))
+    return int(np.count_nonzero(quality.regular_quads(angles.min(axis=1), angles.max(axis=1))))
 
 
 @pytest.mark.parametrize("seed", range(4))
