@@ -933,14 +933,251 @@ def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, sco
     return tried, kept
 
 
-def poor_opinions(snapshots, faces, model, shown, known, optimize, workers):
+def own_curves(model, faces, held=()):
+    """{face: [curves]}: the curves of each of `faces` that bound no other face and carry no
+    rod (an opening's outline in its band, in its deck panel), for faces not in `held`. Their
+    counts change nothing beyond the face, so a poor face may try others (outline_opinions)."""
+    users = collections.Counter(abs(c) for t in model.surfaces
+                                for c in set(model.surface_curves[int(t)]))
+    out = {}
+    for s in faces:
+        if s in held:
+            continue
+        own = sorted({abs(c) for c in model.surface_curves[s]
+                      if users[abs(c)] == 1 and model.curve_rod.get(abs(c)) is None})
+        if own:
+            out[s] = own
+    return out
+
+
+class _Outline:
+    """The 1D mesh of a face's own curves as Gmsh holds it, and meshes of them at another
+    count: nodes spaced evenly in each curve's parameter (arc length on lines and circles),
+    the curves' end nodes kept (set_curves puts either in Gmsh)."""
+
+    def __init__(self, curves):
+        self.curves = curves
+        self.original = {}
+        self.ends = {c: _curve_ends(c) for c in curves}
+        for c in curves:
+            tags, xyz, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
+            _, _, nodes = gmsh.model.mesh.getElements(1, c)
+            self.original[c] = (np.asarray(tags, dtype=np.int64), np.reshape(xyz, (-1, 3)),
+                                np.asarray(t, dtype=float), list(nodes[0]))
+
+    def counts(self):
+        """{curve: its segments now}."""
+        return {c: len(self.original[c][0]) + 1 for c in self.curves}
+
+    def varied(self, added):
+        """{curve: count}: `added` segments more in all (fewer where negative), shared as the
+        curves share the present count; None where a curve would lose its last segment."""
+        counts = self.counts()
+        total = sum(counts.values())
+        want = total + added
+        if want < max(4, len(counts)):
+            return None
+        out = {c: max(1, int(round(n * want / total))) for c, n in counts.items()}
+        longest = max(out, key=lambda c: (out[c], -c))
+        out[longest] += want - sum(out.values())
+        return out if out[longest] >= 1 else None
+
+    def varied_mesh(self, counts, next_tag):
+        """{curve: (node tags, xyz, parameters, line connectivity)} of the curves at `counts`,
+        their nodes spaced evenly in the curve's parameter and tagged from `next_tag` (a
+        [node] list, advanced); set_curves puts it in Gmsh."""
+        out = {}
+        for c in self.curves:
+            lo, hi = gmsh.model.getParametrizationBounds(1, c)
+            n = counts[c]
+            t = lo[0] + (hi[0] - lo[0]) * np.arange(1, n) / n
+            xyz = np.array(gmsh.model.getValue(1, c, t.tolist())).reshape(-1, 3)
+            tags = np.arange(next_tag[0], next_tag[0] + n - 1, dtype=np.int64)
+            next_tag[0] += n - 1
+            out[c] = (tags, xyz, t, _chain(self.ends[c], tags))
+        return out
+
+
+def _chain(ends, tags):
+    """The line connectivity from ends[0] through the nodes `tags` to ends[1]."""
+    chain = [ends[0]] + [int(x) for x in tags] + [ends[1]]
+    return [x for pair in zip(chain[:-1], chain[1:]) for x in pair]
+
+
+def _curve_ends(c):
+    """The nodes at the start and end of curve `c` as its line elements hold them (Gmsh lays
+    a curve's lines in order along it)."""
+    _, _, nodes = gmsh.model.mesh.getElements(1, c)
+    return int(nodes[0][0]), int(nodes[0][-1])
+
+
+def set_curves(meshes):
+    """Replace the 1D mesh of curves: {curve: (node tags, xyz, parameters, line
+    connectivity)}, their surfaces' meshes cleared. All cleared, then all nodes added, then
+    all lines: Gmsh rebuilds its table of nodes after nodes are added, once for all curves
+    (3 ms a curve at 48,000 elements when done curve by curve)."""
+    if not meshes:
+        return
+    gmsh.model.mesh.clear([(1, c) for c in meshes])
+    for c, (tags, xyz, t, _) in meshes.items():
+        if len(tags):
+            gmsh.model.mesh.addNodes(1, c, [int(x) for x in tags],
+                                     np.asarray(xyz, dtype=float).ravel().tolist(),
+                                     np.asarray(t, dtype=float).tolist())
+    for c, (_, _, _, lines) in meshes.items():
+        gmsh.model.mesh.addElementsByType(c, 1, [], [int(x) for x in lines])
+
+
+PREDICTION_SWEEPS = 4  # of relocation, when it only judges a face's meshes
+OUTLINE_VARIANTS = (-2, 2, 4)  # segments added to a poor face's own curves (an opening's
+# outline), tried in turn after POOR_VARIANTS: an even number keeps the face's boundary parity
+
+
+def _known_now():
+    """The sorted tags and coordinates of the nodes Gmsh holds now (its 1D mesh)."""
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    return (np.asarray(tags, dtype=np.int64)[order],
+            np.asarray(xyz, dtype=float).reshape(-1, 3)[order])
+
+
+def _relocated_defects(faces, shots, model, relocation, share=0.0):
+    """{face: (non-conforming elements, score, those less `share` of its elements)} of
+    `shots` (snapshots on the 1D mesh Gmsh holds now) once relocated, each face as alone, its
+    own curves sliding and the rest held: what node relocation will make of them, which the
+    meshes as made do not tell (a mesh with fewer non-conforming elements may relocate
+    worse). `relocation`: (degenerate,
+    regularity) of MeshOptions, or None to measure the meshes as made. With `share` the
+    model's share of non-conforming elements, the lower third figure is the mesh that raises
+    the model's lambda (a coarser outline with one fewer non-conforming element but a fifth
+    fewer elements lowers it)."""
+    known = _known_now()
+    planar = [s for s in faces if gmsh.model.getType(2, s) == "Plane"]  # as relocate_nodes
+    if relocation is not None and planar:
+        slides = {}  # each face's own curves only: the faces relocate as they would alone
+        bounding = _bounding(model)
+        for s in planar:
+            slides.update(_slides(model, [s], bounding=bounding)[0])
+        moved, slid, _ = _relocated(planar, shots, known, slides, relocation[0], (),
+                                    relocation[1], PREDICTION_SWEEPS)
+        shots = {s: (shots[s][0], moved.get(s, shots[s][1]), shots[s][2], shots[s][3])
+                 for s in faces}
+        if len(slid[0]):
+            at = np.searchsorted(known[0], slid[0])
+            known = (known[0], known[1].copy())
+            known[1][at] = slid[1]
+    found = {}
+    scores = surface_scores(shots, known, found)
+    return {s: (found[s], scores[s], found[s] - share * _element_count(shots[s]))
+            for s in faces}
+
+
+def outline_opinions(faces, own, model, shown, optimize, recombination, done, asks, next_tag,
+                     relocation=None, share=0.0):
+    """The faces of `faces` that `asks` says are still poor, hold an opening and have own
+    curves (own_curves) meshed again with each of OUTLINE_VARIANTS segments more on those
+    curves (103 of the 107 meshes so kept on the corpus CI seeds were of faces with an
+    opening, when every poor face was tried). `done` takes, face by face, the mesh with the
+    fewest non-conforming elements once relocated (the score breaks ties) where it also
+    raises the model's lambda (_relocated_defects with `share`, the model's share of them);
+    its new curve nodes are among its snapshot's inner nodes. `next_tag`: [the tag the
+    curves' new nodes are numbered from], advanced. Returns
+    ({face: {curve: (node tags, xyz, parameters)}} of the kept meshes, meshings, meshes
+    kept); Gmsh's 1D mesh is as it was on return (the variants follow one another on it, and
+    the original comes back once)."""
+    tried = kept = 0
+    outlines = {s: _Outline(own[s]) for s in faces
+                if s in own and asks(s) and len(gmsh.model.occ.getCurveLoops(s)[0]) > 1}
+    if not outlines:
+        return {}, 0, 0
+    replaced = {}
+    renumber = gmsh.option.getNumber("Mesh.Renumber")
+    best = _relocated_defects(list(outlines), {s: done[s] for s in outlines}, model, relocation,
+                              share)
+    try:
+        for added in OUTLINE_VARIANTS:
+            retry, made = [], {}
+            for s, outline in outlines.items():
+                counts = outline.varied(added)
+                if counts is not None:  # tags new in each variant: a face left out of this
+                    made[s] = outline.varied_mesh(counts, next_tag)  # one keeps the last
+                    retry.append(s)
+            if not retry:
+                continue
+            gmsh.model.mesh.clear([(2, s) for s in retry])
+            set_curves({c: m for s in retry for c, m in made[s].items()})
+            try:  # Gmsh renumbers every node after a generate call, in entity order: the
+                # curves' new nodes would shift the tags of every curve after them
+                gmsh.option.setNumber("Mesh.Renumber", 0)
+                _generate_part(retry, shown, recombination, optimize, model)
+            except MeshingError:  # leaves the meshes standing, as _opinions does
+                continue
+            finally:
+                gmsh.option.setNumber("Mesh.Renumber", renumber)
+            tried += len(retry)
+            shots = {s: _snapshot(s) for s in retry}
+            gmsh.model.mesh.clear([(2, s) for s in retry])
+            measured = _relocated_defects(retry, shots, model, relocation, share)
+            for s in retry:
+                if measured[s][:2] < best[s][:2] and measured[s][2] <= best[s][2]:
+                    inner, xyz, quads, tris = shots[s]
+                    done[s] = (np.concatenate([inner] + [made[s][c][0] for c in own[s]]),
+                               np.vstack([xyz] + [made[s][c][1] for c in own[s]]), quads, tris)
+                    best[s] = measured[s]
+                    replaced[s] = made[s]
+                    kept += 1
+    finally:
+        gmsh.model.mesh.clear([(2, s) for s in outlines])
+        set_curves({c: m for outline in outlines.values() for c, m in outline.original.items()})
+    return replaced, tried, kept
+
+
+def replay_outlines(snapshots, replaced):
+    """Put the own curves' meshes that outline_opinions kept into this Gmsh model, with tags
+    new here (each process counted its own from the same start), and point the snapshots'
+    elements at them: the 1D mesh the later steps read (relocation, extraction) then holds
+    them. No generate call may follow (it would renumber them). Returns how many curves were
+    replaced."""
+    node_tag = 1 + max([int(gmsh.model.mesh.getMaxNodeTag())] + [  # above the snapshots'
+        int(shot[0].max()) for shot in snapshots.values() if len(shot[0])])  # inner nodes too
+    count = 0
+    meshes = {}
+    for s, curves in replaced.items():
+        inner, xyz, quads, tris = snapshots[s]
+        old = np.concatenate([c[0] for c in curves.values()])
+        new = np.arange(node_tag, node_tag + len(old), dtype=np.int64)
+        at = 0
+        for c, (tags, points, t, _) in curves.items():
+            meshes[c] = (new[at:at + len(tags)], points, t, _chain(_curve_ends(c),
+                                                                  new[at:at + len(tags)]))
+            at += len(tags)
+            count += 1
+        node_tag += len(old)
+        order = np.argsort(old)
+
+        def renumbered(conn, old=old[order], new=new[order]):
+            if not len(old):
+                return conn
+            pos = np.searchsorted(old, conn).clip(0, len(old) - 1)
+            return np.where(old[pos] == conn, new[pos], conn)
+
+        keep = ~np.isin(inner, old)
+        snapshots[s] = (inner[keep], xyz[keep], renumbered(quads), renumbered(tris))
+    set_curves(meshes)
+    return count
+
+
+def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, recombination=1,
+                  own=None, relocation=None):
     """The poor faces among `faces` (POOR_DEFECTS non-conforming elements or more, and
     POOR_SHARE of their elements: a free face round an opening in a narrow band) meshed again
-    with each of POOR_VARIANTS, in one pass over the whole model after its parts, on `workers`
-    processes (a generate(2) call costs Gmsh's work on the whole model: done part by part, the
-    2,000-plate corpus model took 71 calls). `snapshots` takes, face by face, the mesh with
-    the fewest non-conforming elements (the score breaks ties); returns (poor faces,
-    meshings, meshes kept)."""
+    with each of POOR_VARIANTS, then those with own curves (`own`, own_curves: an opening's
+    outline) with other counts on them (outline_opinions, with `recombination`), in one pass
+    over the whole model after its parts, on `workers` processes (a generate(2) call costs
+    Gmsh's work on the whole model: done part by part, the 2,000-plate corpus model took 71
+    calls). `snapshots` takes, face by face, the mesh with the fewest non-conforming elements
+    (the score breaks ties), and this Gmsh model the own curves' meshes kept
+    (replay_outlines). Returns (poor faces, meshings, meshes kept, curves replaced)."""
     defects = {}
     scores = surface_scores({s: snapshots[s] for s in faces}, known, defects)
 
@@ -950,24 +1187,37 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers):
 
     poor = sorted(s for s in faces if asks(s))
     if not poor or not POOR_VARIANTS:
-        return 0, 0, 0
+        return 0, 0, 0, 0
     shares = [share for share in _deal(poor, {s: _element_count(snapshots[s]) for s in poor},
                                        workers) if share]
+    own = own or {}
+    share = sum(defects.values()) / max(1, sum(_element_count(x) for x in snapshots.values()))
+    next_tag = [int(gmsh.model.mesh.getMaxNodeTag()) + 1]
 
     def work(k):
         done = {s: snapshots[s] for s in shares[k]}
         tried, kept = _opinions(shares[k], POOR_VARIANTS, asks, model, shown, known, optimize,
                                 done, scores, defects)
-        return {s: done[s] for s in shares[k]}, tried, kept
+
+        def still_poor(s):  # after POOR_VARIANTS, on the mesh that won there
+            return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(
+                done[s])
+
+        replaced, more, better = outline_opinions(shares[k], own, model, shown, optimize,
+                                                  recombination, done, still_poor, next_tag,
+                                                  relocation, share)
+        return {s: done[s] for s in shares[k]}, tried + more, kept + better, replaced
 
     results, _ = forked.run_tasks(work, workers=len(shares),
                                   shares=[[k] for k in range(len(shares))])
     tried = kept = 0
+    replaced = {}
     for k in range(len(shares)):
         snapshots.update(results[k][0])
         tried += results[k][1]
         kept += results[k][2]
-    return len(poor), tried, kept
+        replaced.update(results[k][3])
+    return len(poor), tried, kept, replay_outlines(snapshots, replaced) if replaced else 0
 
 
 MAPPED_TIME = 0.02  # meshing time of a mapped element, in free elements (a free face's count
@@ -1051,10 +1301,7 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     parts conform; a copy that dies has its parts meshed here). Returns ({surface: snapshot},
     info)."""
     gmsh.option.setNumber("Mesh.MeshOnlyVisible", 1)
-    tags, xyz, _ = gmsh.model.mesh.getNodes()
-    order = np.argsort(tags)
-    known = (np.asarray(tags, dtype=np.int64)[order],
-             np.asarray(xyz, dtype=float).reshape(-1, 3)[order])
+    known = _known_now()
     other = None
     if options.recombination_fallback and recombination in (0, 1):
         other = 1 - recombination
@@ -1093,10 +1340,16 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
         snapshots.update(results[k][0])
         tried += results[k][1]
         kept += results[k][2]
-    t_poor, poor = time.perf_counter(), (0, 0, 0)
+    t_poor, poor = time.perf_counter(), (0, 0, 0, 0)
     if options.poor_faces:
-        poor = poor_opinions(snapshots, [s for s in snapshots if s not in mapped], model, shown,
-                             known, options.optimize, workers)
+        free = [s for s in snapshots if s not in mapped]
+        poor = poor_opinions(snapshots, free, model, shown, known, options.optimize, workers,
+                             recombination, own_curves(model, free, {
+                                 m.face for group in groups for m in group}),
+                             ((options.degenerate_angle, options.degenerate_ratio),
+                              options.regularity_pass) if options.node_relocation else None)
+    if poor[3]:  # own curves meshed anew: the 1D mesh the copies and relocation read
+        known = _known_now()
     t_poor = time.perf_counter() - t_poor
     if poor[0]:
         say(1.0, "{} poor faces meshed again, {} better".format(poor[0], poor[2]))
@@ -1125,7 +1378,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
     return snapshots, {"processes": workers, "mapped_at_once": len(first),
                        "time_mapped_at_once": t_grids, "parts": len(parts), "tried": tried,
                        "kept": kept, "poor_faces": poor[0], "poor_tried": poor[1],
-                       "poor_kept": poor[2], "time_poor": t_poor, "failed_processes": failed,
+                       "poor_kept": poor[2], "poor_outlines": poor[3], "time_poor": t_poor,
+                       "failed_processes": failed,
                        "congruent_classes": len(groups),
                        "congruent_copies": copies, "congruent_not_meshed": len(copied),
                        "relocated_nodes": relocated, "time_relocation": t_relocated}
@@ -1171,7 +1425,16 @@ SLIDE_STEPS = (0.125, 0.25, 0.375)  # of the gap to either neighbour along the c
 # neighbours moving toward each other at once keep a quarter of it between them
 
 
-def _slides(model, faces, fixed=()):
+def _bounding(model):
+    """{curve: the faces it bounds}."""
+    bounding = collections.defaultdict(set)
+    for s in model.surfaces:
+        for c in model.surface_curves[int(s)]:
+            bounding[abs(c)].add(int(s))
+    return bounding
+
+
+def _slides(model, faces, fixed=(), bounding=None):
     """Where the inner nodes of the curves that only `faces` and `fixed` bound may slide along
     them, SLIDE_STEPS of the way toward either neighbour: curves of one face (an opening's
     outline, a free edge) or of two (a strip line, a seam of two plates in one plane, a
@@ -1179,10 +1442,7 @@ def _slides(model, faces, fixed=()):
     places (S, K, 3), parameters (S, K))}, {group: its faces}): a curve of two faces is its
     first face's, and the faces so joined form one group (relocated in one share, as one
     mesh); a `fixed` face joins a group only through such a curve."""
-    bounding = collections.defaultdict(set)
-    for s in model.surfaces:
-        for c in model.surface_curves[int(s)]:
-            bounding[abs(c)].add(int(s))
+    bounding = bounding if bounding is not None else _bounding(model)
     embedded = {abs(c) for s in model.surfaces for c in model.embedded[int(s)]}
     chosen = set(faces) | set(fixed)
     group = {s: s for s in chosen}
@@ -1226,7 +1486,8 @@ def _slides(model, faces, fixed=()):
                     if any(s in faces or s in slides for s in members)}
 
 
-def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=(), regularity=True):
+def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=(), regularity=True,
+               sweeps=relocation.RELOCATION_SWEEPS):
     """({surface: its inner nodes' new coordinates}, (tags, coordinates, parameters) of the
     curve nodes that slid, moves) of core.relocation on these surfaces'
     snapshots at once (their elements on the 1D mesh's nodes and their own; `slides`: see
@@ -1257,7 +1518,8 @@ def _relocated(surfaces, snapshots, known, slides, degenerate=None, fixed=(), re
     places = np.vstack([o[1] for o in own]) if own else np.zeros((0, 1, 3))
     moved, moves = relocation.relocate(
         points, np.vstack(blocks), movable, IRREGULAR_WEIGHT, rank=np.concatenate(ranks),
-        slides=(slide_nodes, places), degenerate=degenerate, regularity=regularity)
+        slides=(slide_nodes, places), degenerate=degenerate, regularity=regularity,
+        sweeps=sweeps)
     slid = (slide_tags[:0], np.zeros((0, 3)), np.zeros(0))
     if own:
         params = np.vstack([o[2] for o in own])

@@ -44,13 +44,14 @@ def mesh_seed(seed, outdir, plates=PLATES, options=None, **model_args):
 # worsens a seed beyond them fails. Raise a seed's floor when the mesher improves it.
 # Seed 1's ceiling went 4.47 -> 4.59 with the rounding of narrow faces' pieces
 # (sizing.segment_count): its flanges' red 31 -> 9, and the extra segments carried 205
-# elements into its webs and plating (density 4.37 -> 4.49, lambda 94.04 -> 94.72).
+# elements into its webs and plating (density 4.37 -> 4.49, lambda 94.04 -> 94.72). The poor
+# faces' outline counts (session 15) lifted seeds 2, 4 and 28 past their floor + 1.3.
 MEASURED = {
     0: (95.1, 3.13),
     1: (93.7, 4.59),
-    2: (94.0, 3.63),
+    2: (94.3, 3.63),
     3: (94.5, 2.14),
-    4: (92.5, 1.00),
+    4: (93.1, 1.00),
     5: (93.4, 1.29),
     6: (94.9, 2.42),
     7: (94.8, 0.91),
@@ -66,7 +67,7 @@ MEASURED = {
     17: (93.4, 2.59),
     18: (91.0, 0.89),
     19: (95.4, 0.92),
-    28: (89.9, 1.27)
+    28: (90.4, 1.27)
 }
 BROKEN_CHECKS = {}  # seeds whose mesh fails a conformity check: strict xfails, so a fix shows
 # (1: hanging nodes where 80 mm webs ended inside a frame's top strip, and 28: a zero-area

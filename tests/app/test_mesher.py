@@ -12,7 +12,7 @@ import gmsh
 from conftest import reference_path, two_webs
 from freecad_shipmesh.app import refine
 from freecad_shipmesh.core import dictionary as dm
-from freecad_shipmesh.core import formats, gmsh_process, mesher, quality, sample
+from freecad_shipmesh.core import formats, gmsh_process, mesher, openings_sample, quality, sample
 from freecad_shipmesh.core.options import MeshOptions
 
 
@@ -262,9 +262,13 @@ def test_a_second_opinion_that_fails_leaves_the_first_mesh(small_sample, monkeyp
     assert len(result.quads) > 1000
 
 
-def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample):
+def test_congruent_faces_take_a_moved_copy_of_the_best_mesh(small_sample, monkeypatch):
     """The sample's web bands repeat: most are not meshed but copied, the copies join their
-    neighbours' nodes (the conformity checks), and the mesh is no worse than meshing each."""
+    neighbours' nodes (the conformity checks), and the mesh is no worse than meshing each.
+    Without the poor faces' outline counts, which try only faces of no congruent class: meshed
+    each, the bands would take them and the two meshes differ by more than the copying does
+    (2,369 against 2,288 elements)."""
+    monkeypatch.setattr(mesher, "OUTLINE_VARIANTS", ())
     dictionary, refined = small_sample
     reused, info = mesh(refined)
     every, info_every = mesh(refined, reuse_congruent=False)
@@ -300,6 +304,30 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
     if parts["poor_kept"]:
         assert bad(again) < bad(plain)
     assert_conforming(again, dictionary, refined)
+
+
+def test_poor_faces_try_other_outline_counts_and_the_mesh_still_conforms(monkeypatch):
+    """Issue 15's openings test: after POOR_VARIANTS, the poor faces round its openings are
+    meshed again with 2 segments fewer and 2 and 4 more on their outlines (curves no other face
+    has), each judged as node relocation will leave it. Meshes so kept change those curves in
+    the model's 1D mesh (replayed from the forked processes under tags of their own): the
+    mesh conforms (no hanging node, the outlines' mesh lines on the elements' nodes) and
+    holds no more non-conforming elements than without the outline counts."""
+    dictionary = openings_sample.model()
+    refined = refine.refine(dictionary, MeshOptions())
+    again, info = mesh(refined, processes=2)
+    monkeypatch.setattr(mesher, "OUTLINE_VARIANTS", ())
+    plain, info_plain = mesh(refined, processes=2)
+    assert info["parts"]["poor_outlines"] > 0
+    assert info_plain["parts"]["poor_outlines"] == 0
+    assert_conforming(again, dictionary, refined)
+    used = np.unique(np.concatenate([again.quads.ravel(), again.triangles.ravel()]))
+    assert np.isin(again.curve_edges, used).all()  # every mesh line on the shell's nodes
+
+    def bad(result):
+        return np.count_nonzero(~quality.element_quality(result).conforming)
+
+    assert bad(again) <= bad(plain)
 
 
 def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
