@@ -955,8 +955,9 @@ class _Outline:
     count: nodes spaced evenly in each curve's parameter (arc length on lines and circles),
     the curves' end nodes kept (set_curves puts either in Gmsh)."""
 
-    def __init__(self, curves):
+    def __init__(self, curves, least=None):
         self.curves = curves
+        self.least = least or {}  # {curve: the fewest segments it may take}
         self.original = {}
         self.ends = {c: _curve_ends(c) for c in curves}
         for c in curves:
@@ -971,7 +972,8 @@ class _Outline:
 
     def varied(self, added):
         """{curve: count}: `added` segments more in all (fewer where negative), shared as the
-        curves share the present count; None where a curve would lose its last segment."""
+        curves share the present count; None where a curve would fall below its least count
+        (one segment; an arc, what --opening-segments asks of it)."""
         counts = self.counts()
         total = sum(counts.values())
         want = total + added
@@ -980,7 +982,7 @@ class _Outline:
         out = {c: max(1, int(round(n * want / total))) for c, n in counts.items()}
         longest = max(out, key=lambda c: (out[c], -c))
         out[longest] += want - sum(out.values())
-        return out if out[longest] >= 1 else None
+        return out if all(n >= self.least.get(c, 1) for c, n in out.items()) else None
 
     def varied_mesh(self, counts, next_tag):
         """{curve: (node tags, xyz, parameters, line connectivity)} of the curves at `counts`,
@@ -1072,8 +1074,17 @@ def _relocated_defects(faces, shots, model, relocation, share=0.0):
             for s in faces}
 
 
+def _least_count(model, c, opening_segments):
+    """The fewest segments curve `c` may take: one, or on an arc the count rule 3 of
+    core.sizing gives it at `opening_segments` per full circle (a 240 mm hole in 6 at least,
+    never a square of 4 chords)."""
+    if model.straight[c]:
+        return 1
+    return max(1, int(round(model.length[c] * opening_segments / (2.0 * np.pi * model.radius(c)))))
+
+
 def outline_opinions(faces, own, model, shown, optimize, recombination, done, asks, next_tag,
-                     relocation=None, share=0.0):
+                     relocation=None, share=0.0, opening_segments=6):
     """The faces of `faces` that `asks` says are still poor, hold an opening and have own
     curves (own_curves) meshed again with each of OUTLINE_VARIANTS segments more on those
     curves (103 of the 107 meshes so kept on the corpus CI seeds were of faces with an
@@ -1086,7 +1097,8 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
     kept); Gmsh's 1D mesh is as it was on return (the variants follow one another on it, and
     the original comes back once)."""
     tried = kept = 0
-    outlines = {s: _Outline(own[s]) for s in faces
+    outlines = {s: _Outline(own[s], {c: _least_count(model, c, opening_segments) for c in own[s]})
+                for s in faces
                 if s in own and asks(s) and len(gmsh.model.occ.getCurveLoops(s)[0]) > 1}
     if not outlines:
         return {}, 0, 0
@@ -1132,6 +1144,16 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
     return replaced, tried, kept
 
 
+def _renumbered(conn, old, new):
+    """`conn` with the node tags `old` replaced by `new` (same order)."""
+    if not len(old):
+        return conn
+    order = np.argsort(old)
+    old, new = old[order], new[order]
+    pos = np.searchsorted(old, conn).clip(0, len(old) - 1)
+    return np.where(old[pos] == conn, new[pos], conn)
+
+
 def replay_outlines(snapshots, replaced):
     """Put the own curves' meshes that outline_opinions kept into this Gmsh model, with tags
     new here (each process counted its own from the same start), and point the snapshots'
@@ -1153,22 +1175,15 @@ def replay_outlines(snapshots, replaced):
             at += len(tags)
             count += 1
         node_tag += len(old)
-        order = np.argsort(old)
-
-        def renumbered(conn, old=old[order], new=new[order]):
-            if not len(old):
-                return conn
-            pos = np.searchsorted(old, conn).clip(0, len(old) - 1)
-            return np.where(old[pos] == conn, new[pos], conn)
-
         keep = ~np.isin(inner, old)
-        snapshots[s] = (inner[keep], xyz[keep], renumbered(quads), renumbered(tris))
+        snapshots[s] = (inner[keep], xyz[keep], _renumbered(quads, old, new),
+                        _renumbered(tris, old, new))
     set_curves(meshes)
     return count
 
 
 def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, recombination=1,
-                  own=None, relocation=None):
+                  own=None, relocation=None, opening_segments=6):
     """The poor faces among `faces` (POOR_DEFECTS non-conforming elements or more, and
     POOR_SHARE of their elements: a free face round an opening in a narrow band) meshed again
     with each of POOR_VARIANTS, then those with own curves (`own`, own_curves: an opening's
@@ -1205,7 +1220,7 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, reco
 
         replaced, more, better = outline_opinions(shares[k], own, model, shown, optimize,
                                                   recombination, done, still_poor, next_tag,
-                                                  relocation, share)
+                                                  relocation, share, opening_segments)
         return {s: done[s] for s in shares[k]}, tried + more, kept + better, replaced
 
     results, _ = forked.run_tasks(work, workers=len(shares),
@@ -1347,7 +1362,8 @@ def mesh_surfaces(model, mapped, seg, options, recombination, say=None):
                              recombination, own_curves(model, free, {
                                  m.face for group in groups for m in group}),
                              ((options.degenerate_angle, options.degenerate_ratio),
-                              options.regularity_pass) if options.node_relocation else None)
+                              options.regularity_pass) if options.node_relocation else None,
+                             options.opening_segments)
     if poor[3]:  # own curves meshed anew: the 1D mesh the copies and relocation read
         known = _known_now()
     t_poor = time.perf_counter() - t_poor

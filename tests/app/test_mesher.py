@@ -309,7 +309,8 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
 def test_poor_faces_try_other_outline_counts_and_the_mesh_still_conforms(monkeypatch):
     """Issue 15's openings test: after POOR_VARIANTS, the poor faces round its openings are
     meshed again with 2 segments fewer and 2 and 4 more on their outlines (curves no other face
-    has), each judged as node relocation will leave it. Meshes so kept change those curves in
+    has; an arc never below what --opening-segments asks), each judged as node relocation will
+    leave it. Meshes so kept change those curves in
     the model's 1D mesh (replayed from the forked processes under tags of their own): the
     mesh conforms (no hanging node, the outlines' mesh lines on the elements' nodes) and
     holds no more non-conforming elements than without the outline counts."""

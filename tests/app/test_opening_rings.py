@@ -49,7 +49,7 @@ def test_every_ring_block_is_a_mapped_grid_of_quads(meshed):
 
 def test_rings_lift_the_web_out_of_the_free_meshers_irregular_ring(meshed):
     without, with_rings = meshed[False][1]["summary"], meshed[True][1]["summary"]
-    assert with_rings["lambda"] >= without["lambda"] + 5.0  # 97.4 against 89.3 (81.7 before
+    assert with_rings["lambda"] >= without["lambda"] + 5.0  # 97.4 against 87.1 (81.7 before
     # the poor faces' outline counts, 59.8 before the poor faces' pass)
     assert with_rings["xi"] >= without["xi"] + 20.0
     assert with_rings["elements"] <= 2.3 * without["elements"]  # 156 against 71 (77 before

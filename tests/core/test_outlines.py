@@ -123,3 +123,13 @@ def test_own_curves_are_those_of_one_face_without_a_rod():
         curve_rod={5: None, 6: None, 7: "s1", 8: None, 9: None})
     assert mesher.own_curves(model, [1, 2]) == {1: [6, 9], 2: [8]}
     assert mesher.own_curves(model, [1, 2], held={2}) == {1: [6, 9]}
+
+
+def test_an_arc_keeps_the_segments_opening_segments_asks(holed_plate):
+    """An outline never goes below the count --opening-segments gives its arcs: a round hole
+    of 6 at least is not tried as a square of 4 chords."""
+    _, circle = holed_plate
+    outline = mesher._Outline([circle], {circle: 6})
+    count = outline.counts()[circle]
+    assert outline.varied(6 - count) == {circle: 6}
+    assert outline.varied(5 - count) is None
