@@ -937,14 +937,13 @@ def own_curves(model, faces, held=()):
     """{face: [curves]}: the curves of each of `faces` that bound no other face and carry no
     rod (an opening's outline in its band, in its deck panel), for faces not in `held`. Their
     counts change nothing beyond the face, so a poor face may try others (outline_opinions)."""
-    users = collections.Counter(abs(c) for t in model.surfaces
-                                for c in set(model.surface_curves[int(t)]))
+    bounding = _bounding(model)
     out = {}
     for s in faces:
         if s in held:
             continue
         own = sorted({abs(c) for c in model.surface_curves[s]
-                      if users[abs(c)] == 1 and model.curve_rod.get(abs(c)) is None})
+                      if len(bounding[abs(c)]) == 1 and model.curve_rod.get(abs(c)) is None})
         if own:
             out[s] = own
     return out
@@ -958,13 +957,13 @@ class _Outline:
     def __init__(self, curves, least=None):
         self.curves = curves
         self.least = least or {}  # {curve: the fewest segments it may take}
-        self.original = {}
-        self.ends = {c: _curve_ends(c) for c in curves}
+        self.original, self.ends = {}, {}
         for c in curves:
             tags, xyz, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
-            _, _, nodes = gmsh.model.mesh.getElements(1, c)
+            lines = _lines(c)
             self.original[c] = (np.asarray(tags, dtype=np.int64), np.reshape(xyz, (-1, 3)),
-                                np.asarray(t, dtype=float), list(nodes[0]))
+                                np.asarray(t, dtype=float), list(lines))
+            self.ends[c] = (int(lines[0]), int(lines[-1]))
 
     def counts(self):
         """{curve: its segments now}."""
@@ -1006,18 +1005,18 @@ def _chain(ends, tags):
     return [x for pair in zip(chain[:-1], chain[1:]) for x in pair]
 
 
-def _curve_ends(c):
-    """The nodes at the start and end of curve `c` as its line elements hold them (Gmsh lays
-    a curve's lines in order along it)."""
-    _, _, nodes = gmsh.model.mesh.getElements(1, c)
-    return int(nodes[0][0]), int(nodes[0][-1])
+def _lines(c):
+    """The node pairs of curve `c`'s line elements, flat; Gmsh lays them in order along it,
+    so the first and last are the nodes at its start and end."""
+    return gmsh.model.mesh.getElements(1, c)[2][0]
 
 
 def set_curves(meshes):
     """Replace the 1D mesh of curves: {curve: (node tags, xyz, parameters, line
-    connectivity)}, their surfaces' meshes cleared. All cleared, then all nodes added, then
-    all lines: Gmsh rebuilds its table of nodes after nodes are added, once for all curves
-    (3 ms a curve at 48,000 elements when done curve by curve)."""
+    connectivity)}, their surfaces' meshes cleared: all cleared in one call, then all nodes,
+    then all lines (a line's nodes must exist, and a curve's end nodes may be another's).
+    Each addElementsByType call still costs about 2.8 ms on the 2,000-plate corpus model,
+    batched or not: Gmsh rebuilds its table of nodes on every call."""
     if not meshes:
         return
     gmsh.model.mesh.clear([(1, c) for c in meshes])
@@ -1048,18 +1047,15 @@ def _relocated_defects(faces, shots, model, relocation, share=0.0):
     `shots` (snapshots on the 1D mesh Gmsh holds now) once relocated, each face as alone, its
     own curves sliding and the rest held: what node relocation will make of them, which the
     meshes as made do not tell (a mesh with fewer non-conforming elements may relocate
-    worse). `relocation`: (degenerate,
-    regularity) of MeshOptions, or None to measure the meshes as made. With `share` the
+    worse). `relocation`: (degenerate, regularity) of MeshOptions, or None to measure the
+    meshes as made. With `share` the
     model's share of non-conforming elements, the lower third figure is the mesh that raises
     the model's lambda (a coarser outline with one fewer non-conforming element but a fifth
     fewer elements lowers it)."""
     known = _known_now()
     planar = [s for s in faces if gmsh.model.getType(2, s) == "Plane"]  # as relocate_nodes
     if relocation is not None and planar:
-        slides = {}  # each face's own curves only: the faces relocate as they would alone
-        bounding = _bounding(model)
-        for s in planar:
-            slides.update(_slides(model, [s], bounding=bounding)[0])
+        slides, _ = _slides(model, planar, alone=True)
         moved, slid, _ = _relocated(planar, shots, known, slides, relocation[0], (),
                                     relocation[1], PREDICTION_SWEEPS)
         shots = {s: (shots[s][0], moved.get(s, shots[s][1]), shots[s][2], shots[s][3])
@@ -1080,7 +1076,7 @@ def _least_count(model, c, opening_segments):
     never a square of 4 chords)."""
     if model.straight[c]:
         return 1
-    return max(1, int(round(model.length[c] * opening_segments / (2.0 * np.pi * model.radius(c)))))
+    return sizing.segment_count(model.length[c], 2.0 * np.pi * model.radius(c) / opening_segments)
 
 
 def outline_opinions(faces, own, model, shown, optimize, recombination, done, asks, next_tag,
@@ -1170,8 +1166,9 @@ def replay_outlines(snapshots, replaced):
         new = np.arange(node_tag, node_tag + len(old), dtype=np.int64)
         at = 0
         for c, (tags, points, t, _) in curves.items():
-            meshes[c] = (new[at:at + len(tags)], points, t, _chain(_curve_ends(c),
-                                                                  new[at:at + len(tags)]))
+            lines = _lines(c)
+            meshes[c] = (new[at:at + len(tags)], points, t,
+                         _chain((int(lines[0]), int(lines[-1])), new[at:at + len(tags)]))
             at += len(tags)
             count += 1
         node_tag += len(old)
@@ -1450,15 +1447,16 @@ def _bounding(model):
     return bounding
 
 
-def _slides(model, faces, fixed=(), bounding=None):
+def _slides(model, faces, fixed=(), alone=False):
     """Where the inner nodes of the curves that only `faces` and `fixed` bound may slide along
     them, SLIDE_STEPS of the way toward either neighbour: curves of one face (an opening's
     outline, a free edge) or of two (a strip line, a seam of two plates in one plane, a
     stiffener's line: its beam nodes stay on it), not embedded. Returns ({face: (tags (S,),
     places (S, K, 3), parameters (S, K))}, {group: its faces}): a curve of two faces is its
     first face's, and the faces so joined form one group (relocated in one share, as one
-    mesh); a `fixed` face joins a group only through such a curve."""
-    bounding = bounding if bounding is not None else _bounding(model)
+    mesh); a `fixed` face joins a group only through such a curve. `alone`: the curves of one
+    face only, so that each face slides as it would alone (what _relocated_defects judges)."""
+    bounding = _bounding(model)
     embedded = {abs(c) for s in model.surfaces for c in model.embedded[int(s)]}
     chosen = set(faces) | set(fixed)
     group = {s: s for s in chosen}
@@ -1474,7 +1472,8 @@ def _slides(model, faces, fixed=(), bounding=None):
         tags_, places, params = [], [], []
         for c in sorted({abs(c) for c in model.surface_curves[s]}):
             owners = bounding[c]
-            if len(owners) > 2 or not owners <= chosen or min(owners) != s or c in embedded:
+            if (len(owners) > (1 if alone else 2) or not owners <= chosen or min(owners) != s
+                    or c in embedded):
                 continue
             tags, _, t = gmsh.model.mesh.getNodes(1, c, includeBoundary=False)
             if not len(tags):
