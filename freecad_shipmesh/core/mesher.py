@@ -896,14 +896,18 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
 
 
 def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, scores,
-              defects=None):
+              defects=None, judge=None):
     """Mesh again, with each (algorithm, recombination) of `variants` in turn (algorithm None:
     the surface's own), those of `surfaces` that `asks(surface, variant)` says still want it,
     and keep for each the mesh that scores least: `done` (snapshots), `scores` and `defects`
-    (non-conforming elements) are updated. A variant that fails leaves the meshes standing.
-    Returns (meshings, meshes kept)."""
+    (non-conforming elements) are updated. With `judge`, (faces, snapshots) -> {face:
+    (non-conforming elements, score, those less the model's share of its elements)} as
+    _relocated_defects gives them, a mesh is kept where the judge's score is lower and its
+    third figure is not higher (the model's lambda does not fall). A variant that fails
+    leaves the meshes standing. Returns (meshings, meshes kept)."""
     tried = kept = 0
     default = int(gmsh.option.getNumber("Mesh.Algorithm"))
+    judged = {}  # the judge's figures of the meshes in `done`
     for variant in variants:
         algorithm, recombination = variant
         retry = [s for s in surfaces if asks(s, variant)]
@@ -922,12 +926,24 @@ def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, sco
         tried += len(retry)
         again = {s: _snapshot(s) for s in retry}
         found = {}
-        for s, score in surface_scores(again, known, found).items():
-            if score < scores[s] if defects is None else (found[s], score) < (defects[s],
-                                                                            scores[s]):
+        measured = surface_scores(again, known, found)
+        if judge is not None:
+            judged.update(judge([s for s in retry if s not in judged],
+                                {s: done[s] for s in retry if s not in judged}))
+            predicted = judge(retry, again)
+        for s, score in measured.items():
+            if judge is not None:
+                better = predicted[s][1] < judged[s][1] and predicted[s][2] <= judged[s][2]
+            elif defects is None:
+                better = score < scores[s]
+            else:
+                better = (found[s], score) < (defects[s], scores[s])
+            if better:
                 done[s], scores[s] = again[s], score
                 if defects is not None:
                     defects[s] = found[s]
+                if judge is not None:
+                    judged[s] = predicted[s]
                 kept += 1
         gmsh.model.mesh.clear([(2, s) for s in retry])
     return tried, kept
@@ -1206,10 +1222,13 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, reco
     share = sum(defects.values()) / max(1, sum(_element_count(x) for x in snapshots.values()))
     next_tag = [int(gmsh.model.mesh.getMaxNodeTag()) + 1]
 
+    def judge(faces, shots):
+        return _relocated_defects(faces, shots, model, relocation, share)
+
     def work(k):
         done = {s: snapshots[s] for s in shares[k]}
         tried, kept = _opinions(shares[k], POOR_VARIANTS, asks, model, shown, known, optimize,
-                                done, scores, defects)
+                                done, scores, defects, judge)
 
         def still_poor(s):  # after POOR_VARIANTS, on the mesh that won there
             return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(

@@ -12,7 +12,7 @@ import gmsh
 from conftest import reference_path, two_webs
 from freecad_shipmesh.app import refine
 from freecad_shipmesh.core import dictionary as dm
-from freecad_shipmesh.core import formats, gmsh_process, mesher, openings_sample, quality, sample
+from freecad_shipmesh.core import corpus, formats, gmsh_process, mesher, quality, sample
 from freecad_shipmesh.core.options import MeshOptions
 
 
@@ -307,14 +307,16 @@ def test_poor_faces_are_meshed_again_and_keep_the_fewest_bad_elements(small_samp
 
 
 def test_poor_faces_try_other_outline_counts_and_the_mesh_still_conforms(monkeypatch):
-    """Issue 15's openings test: after POOR_VARIANTS, the poor faces round its openings are
-    meshed again with 2 segments fewer and 2 and 4 more on their outlines (curves no other face
-    has; an arc never below what --opening-segments asks), each judged as node relocation will
-    leave it. Meshes so kept change those curves in
-    the model's 1D mesh (replayed from the forked processes under tags of their own): the
-    mesh conforms (no hanging node, the outlines' mesh lines on the elements' nodes) and
-    holds no more non-conforming elements than without the outline counts."""
-    dictionary = openings_sample.model()
+    """Corpus seed 12 (webs with openings of every kind): after POOR_VARIANTS, the poor faces
+    round its openings are meshed again with 2 segments fewer and 2 and 4 more on their
+    outlines (curves no other face has; an arc never below what --opening-segments asks),
+    each judged as node relocation will leave it. Meshes so kept change those curves in the
+    model's 1D mesh (replayed from the forked processes under tags of their own): the mesh
+    conforms (no hanging node, the outlines' mesh lines on the elements' nodes) and holds no
+    more non-conforming elements than without the outline counts. (Issue 15's openings test
+    keeps none since POOR_VARIANTS are judged relocated too: its poor faces are no longer
+    poor after them.)"""
+    dictionary = corpus.model(12, plates=60)
     refined = refine.refine(dictionary, MeshOptions())
     again, info = mesh(refined, processes=2)
     monkeypatch.setattr(mesher, "OUTLINE_VARIANTS", ())
@@ -331,7 +333,27 @@ def test_poor_faces_try_other_outline_counts_and_the_mesh_still_conforms(monkeyp
     assert bad(again) <= bad(plain)
 
 
-def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample):
+def test_poor_faces_meshes_are_judged_as_node_relocation_will_leave_them(small_sample,
+                                                                        monkeypatch):
+    """POOR_VARIANTS' meshes of a poor face are compared once each is relocated (as alone,
+    PREDICTION_SWEEPS sweeps), not as made: a mesh with fewer non-conforming elements as made
+    may relocate worse. On the small sample, judging them as made (no sweep) leaves a larger
+    share of non-conforming elements (measured: 132 of 2,443 against 167 of 2,369)."""
+    _, refined = small_sample
+
+    def red_share(result):
+        conforming = quality.element_quality(result).conforming
+        return np.count_nonzero(~conforming) / len(conforming)
+
+    judged, info = mesh(refined, processes=2)
+    monkeypatch.setattr(mesher, "PREDICTION_SWEEPS", 0)
+    as_made, _ = mesh(refined, processes=2)
+    assert info["parts"]["poor_kept"] > 0
+    assert red_share(judged) < red_share(as_made)
+
+
+def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sample,
+                                                                       monkeypatch):
     """Relocation (core.relocation, after every face is meshed) moves inner nodes of free
     planar faces, and nodes of the curves that bound one or two faces along them (a stiffener's
     line too: its beams keep their nodes, on it): the same elements and beams on the same node
@@ -339,7 +361,8 @@ def test_node_relocation_leaves_fewer_bad_elements_on_the_same_elements(small_sa
     the curves' ends, a beam's ends), a slid node still between its neighbours on its curve,
     fewer non-conforming elements, and a mesh that still conforms."""
     dictionary, refined = small_sample
-    moved, info = mesh(refined, processes=2)
+    monkeypatch.setattr(mesher, "PREDICTION_SWEEPS", 0)  # the poor faces' meshes judged as
+    moved, info = mesh(refined, processes=2)  # made in both runs, so the same meshes are kept
     plain, info_plain = mesh(refined, processes=2, node_relocation=False)
     assert info["parts"]["relocated_nodes"] > 0 == info_plain["parts"]["relocated_nodes"]
     for name in ("quads", "triangles", "beams", "curve_edges"):
