@@ -9,6 +9,8 @@ faces with, for each copy, the node correspondence and the motion."""
 
 import numpy as np
 
+from .mesh import retagged
+
 KEY_QUANTUM = 1e-5  # of the model's size: canonical coordinates are rounded to this for the key
 MATCH_TOLERANCE = 1e-6  # of the model's size: every boundary node must land this close
 FRAME_GAP = 1e-4  # relative gap the principal extents need for a face's frame to be unique
@@ -46,10 +48,9 @@ class Copy:
     def retag(self, conn):
         """The source's connectivity with its boundary node tags replaced by the target's
         (interior tags are kept: the mesh renumbers every face's interior)."""
-        if not len(conn) or not len(self.source_tags):
+        if not len(conn):
             return conn
-        pos = np.clip(np.searchsorted(self.source_tags, conn), 0, len(self.source_tags) - 1)
-        return np.where(self.source_tags[pos] == conn, self.target_tags[pos], conn)
+        return retagged(conn, self.source_tags, self.target_tags)
 
     def snapshot(self, source_snapshot):
         """A face snapshot (interior tags, interior xyz, quads, triangles) moved onto the

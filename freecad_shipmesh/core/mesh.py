@@ -11,6 +11,16 @@ import json
 import numpy as np
 
 
+def retagged(conn, old, new):
+    """`conn` (node tags) with each tag found in `old` (sorted) replaced by the tag of `new`
+    beside it, the others kept: how a face's mesh moves onto other node tags (a congruent
+    copy's boundary, an outline's replayed nodes, the extracted mesh's numbering)."""
+    if not len(old):
+        return conn
+    pos = np.clip(np.searchsorted(old, conn), 0, len(old) - 1)
+    return np.where(old[pos] == conn, new[pos], conn)
+
+
 def _int_array(values, width):
     return np.asarray(values, dtype=np.int64).reshape(-1, width)
 

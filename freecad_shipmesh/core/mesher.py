@@ -32,6 +32,7 @@ from .alignment import align_nodes
 from .dictionary import BEAM_KINDS
 from .errors import MeshingError  # noqa: F401 - raised here, caught as mesher.MeshingError
 from .mesh import ShellMesh
+from .mesh import retagged
 
 ALGORITHMS = {"meshadapt": 1, "automatic": 2, "delaunay": 5, "frontal": 6, "frontal-quad": 8,
               "quasi-quad": 11}
@@ -896,18 +897,19 @@ def mesh_part(part, model, shown, mapped, known, first, other, optimize, explore
 
 
 def _opinions(surfaces, variants, asks, model, shown, known, optimize, done, scores,
-              defects=None, judge=None):
+              defects=None, judge=None, judged=None):
     """Mesh again, with each (algorithm, recombination) of `variants` in turn (algorithm None:
     the surface's own), those of `surfaces` that `asks(surface, variant)` says still want it,
     and keep for each the mesh that scores least: `done` (snapshots), `scores` and `defects`
     (non-conforming elements) are updated. With `judge`, (faces, snapshots) -> {face:
     (non-conforming elements, score, those less the model's share of its elements)} as
     _relocated_defects gives them, a mesh is kept where the judge's score is lower and its
-    third figure is not higher (the model's lambda does not fall). A variant that fails
-    leaves the meshes standing. Returns (meshings, meshes kept)."""
+    third figure is not higher (the model's lambda does not fall); `judged` takes its figures
+    of the meshes left in `done`. A variant that fails leaves the meshes standing. Returns
+    (meshings, meshes kept)."""
     tried = kept = 0
     default = int(gmsh.option.getNumber("Mesh.Algorithm"))
-    judged = {}  # the judge's figures of the meshes in `done`
+    judged = {} if judged is None else judged
     for variant in variants:
         algorithm, recombination = variant
         retry = [s for s in surfaces if asks(s, variant)]
@@ -1096,7 +1098,7 @@ def _least_count(model, c, opening_segments):
 
 
 def outline_opinions(faces, own, model, shown, optimize, recombination, done, asks, next_tag,
-                     relocation=None, share=0.0, opening_segments=6):
+                     relocation=None, share=0.0, opening_segments=6, judged=None):
     """The faces of `faces` that `asks` says are still poor, hold an opening and have own
     curves (own_curves) meshed again with each of OUTLINE_VARIANTS segments more on those
     curves (103 of the 107 meshes so kept on the corpus CI seeds were of faces with an
@@ -1107,7 +1109,8 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
     curves' new nodes are numbered from], advanced. Returns
     ({face: {curve: (node tags, xyz, parameters)}} of the kept meshes, meshings, meshes
     kept); Gmsh's 1D mesh is as it was on return (the variants follow one another on it, and
-    the original comes back once)."""
+    the original comes back once). `judged`: _relocated_defects' figures of meshes in `done`
+    already judged (by _opinions), which are not judged again."""
     tried = kept = 0
     outlines = {s: _Outline(own[s], {c: _least_count(model, c, opening_segments) for c in own[s]})
                 for s in faces
@@ -1116,8 +1119,11 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
         return {}, 0, 0
     replaced = {}
     renumber = gmsh.option.getNumber("Mesh.Renumber")
-    best = _relocated_defects(list(outlines), {s: done[s] for s in outlines}, model, relocation,
-                              share)
+    judged = judged or {}
+    best = {s: judged[s] for s in outlines if s in judged}
+    best.update(_relocated_defects([s for s in outlines if s not in best],
+                                   {s: done[s] for s in outlines if s not in best}, model,
+                                   relocation, share))
     try:
         for added in OUTLINE_VARIANTS:
             retry, made = [], {}
@@ -1158,12 +1164,8 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
 
 def _renumbered(conn, old, new):
     """`conn` with the node tags `old` replaced by `new` (same order)."""
-    if not len(old):
-        return conn
     order = np.argsort(old)
-    old, new = old[order], new[order]
-    pos = np.searchsorted(old, conn).clip(0, len(old) - 1)
-    return np.where(old[pos] == conn, new[pos], conn)
+    return retagged(conn, old[order], new[order])
 
 
 def replay_outlines(snapshots, replaced):
@@ -1227,8 +1229,9 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, reco
 
     def work(k):
         done = {s: snapshots[s] for s in shares[k]}
+        judged = {}
         tried, kept = _opinions(shares[k], POOR_VARIANTS, asks, model, shown, known, optimize,
-                                done, scores, defects, judge)
+                                done, scores, defects, judge, judged)
 
         def still_poor(s):  # after POOR_VARIANTS, on the mesh that won there
             return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(
@@ -1236,7 +1239,7 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, reco
 
         replaced, more, better = outline_opinions(shares[k], own, model, shown, optimize,
                                                   recombination, done, still_poor, next_tag,
-                                                  relocation, share, opening_segments)
+                                                  relocation, share, opening_segments, judged)
         return {s: done[s] for s in shares[k]}, tried + more, kept + better, replaced
 
     results, _ = forked.run_tasks(work, workers=len(shares),
@@ -1869,11 +1872,7 @@ def _extract(model, refined, snapshots):
         if s not in snapshots:  # raised below as a surface without elements
             return np.zeros((0, 4 if kind == 3 else 3), dtype=np.int64)
         conn = snapshots[s][2 if kind == 3 else 3]
-        old, new = renumbered[s]
-        if not len(old):
-            return conn
-        pos = np.clip(np.searchsorted(old, conn), 0, len(old) - 1)
-        return np.where(old[pos] == conn, new[pos], conn)
+        return retagged(conn, *renumbered[s])
 
     def index(tags):
         return np.searchsorted(node_tags, tags)
