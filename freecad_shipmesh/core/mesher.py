@@ -1197,23 +1197,27 @@ def replay_outlines(snapshots, replaced):
     return count
 
 
+def _poor(defects, snapshot):
+    """Whether a face with `defects` non-conforming elements in its mesh `snapshot` is poor."""
+    return defects > 0 and defects >= POOR_SHARE * _element_count(snapshot)
+
+
 def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, recombination=1,
                   own=None, relocation=None, opening_segments=6):
-    """The poor faces among `faces` (POOR_DEFECTS non-conforming elements or more, and
-    POOR_SHARE of their elements: a free face round an opening in a narrow band) meshed again
-    with each of POOR_VARIANTS, then those with own curves (`own`, own_curves: an opening's
-    outline) with other counts on them (outline_opinions, with `recombination`), in one pass
-    over the whole model after its parts, on `workers` processes (a generate(2) call costs
-    Gmsh's work on the whole model: done part by part, the 2,000-plate corpus model took 71
-    calls). `snapshots` takes, face by face, the mesh with the fewest non-conforming elements
-    (the score breaks ties), and this Gmsh model the own curves' meshes kept
+    """The poor faces among `faces` (_poor: POOR_SHARE of their elements non-conforming, a free
+    face round an opening in a narrow band) meshed again with each of POOR_VARIANTS, then those
+    with own curves (`own`, own_curves: an opening's outline) with other counts on them
+    (outline_opinions, with `recombination`), in one pass over the whole model after its
+    parts, on `workers` processes (done part by part, the 2,000-plate corpus model took 71
+    generate calls). Each mesh is judged as node relocation (`relocation`) will leave it
+    (_relocated_defects): `snapshots` takes, face by face, the one of lower score so judged
+    where the model's lambda does not fall, and this Gmsh model the own curves' meshes kept
     (replay_outlines). Returns (poor faces, meshings, meshes kept, curves replaced)."""
     defects = {}
     scores = surface_scores({s: snapshots[s] for s in faces}, known, defects)
 
     def asks(s, variant=None):
-        return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(
-            snapshots[s])
+        return _poor(defects[s], snapshots[s])
 
     poor = sorted(s for s in faces if asks(s))
     if not poor or not POOR_VARIANTS:
@@ -1234,8 +1238,7 @@ def poor_opinions(snapshots, faces, model, shown, known, optimize, workers, reco
                                 done, scores, defects, judge, judged)
 
         def still_poor(s):  # after POOR_VARIANTS, on the mesh that won there
-            return defects[s] >= POOR_DEFECTS and defects[s] >= POOR_SHARE * _element_count(
-                done[s])
+            return _poor(defects[s], done[s])
 
         replaced, more, better = outline_opinions(shares[k], own, model, shown, optimize,
                                                   recombination, done, still_poor, next_tag,
@@ -1269,8 +1272,9 @@ EXPLORED_VARIANTS = (("frontal", 1),)  # (algorithm, recombination: Blossom) tri
 # corpus seeds 0 and 17 within 0.5) at half the meshings
 POOR_VARIANTS = (("meshadapt", 1), ("meshadapt", 0), ("delaunay", 1))  # tried in turn on
 # the poor faces after every part is meshed (poor_opinions): recombination 1 Blossom, 0 simple
-POOR_SHARE = 0.05  # of a face's elements non-conforming, and POOR_DEFECTS at least, make it poor
-POOR_DEFECTS = 6
+POOR_SHARE = 0.05  # of a free face's elements non-conforming make it poor (poor_opinions): from
+# session 11 to 15 also 6 of them at least (POOR_DEFECTS), since the meshes as made gained
+# little below that; judged relocated, faces with 1 to 5 gain too (docs/SIZING.md)
 EXPLORE_CLASS = 8
 EXPLORE_SCORE = 6.0  # a free face scoring this much after both recombinations (six
 # non-conforming elements, or triangles and irregular quads to match) is meshed with

@@ -49,12 +49,13 @@ def test_every_ring_block_is_a_mapped_grid_of_quads(meshed):
 
 def test_rings_lift_the_web_out_of_the_free_meshers_irregular_ring(meshed):
     without, with_rings = meshed[False][1]["summary"], meshed[True][1]["summary"]
-    assert with_rings["lambda"] >= without["lambda"] + 5.0  # 97.4 against 87.1 (81.7 before
-    # the poor faces' outline counts, 59.8 before the poor faces' pass)
-    assert with_rings["xi"] >= without["xi"] + 20.0
-    assert with_rings["elements"] <= 2.3 * without["elements"]  # 156 against 71 (77 before
-    # the poor faces' pass kept a mesh of fewer elements, 97 at 8 segments a circle): the 30 mm
-    # deep rings take 87 mm along them, the web 225 mm (docs/SIZING.md section 7)
+    assert with_rings["lambda"] >= without["lambda"] + 1.5  # 97.4 against 95.5 (87.1 before
+    # session 16's poor faces judged relocated, 81.7 before the poor faces' outline counts,
+    # 59.8 before the poor faces' pass)
+    assert with_rings["xi"] >= without["xi"] + 20.0  # 56.4 against 18.2
+    assert with_rings["elements"] <= 2.3 * without["elements"]  # 156 against 88 (71 and 77
+    # before, 97 at 8 segments a circle): the 30 mm deep rings take 87 mm along them, the web
+    # 225 mm (docs/SIZING.md section 7)
 
 
 def test_a_web_drawn_in_freecad_takes_the_same_rings():
