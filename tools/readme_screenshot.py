@@ -1,6 +1,7 @@
 """Regenerate the README's screenshot as a user makes it: `make demo`'s sample.FCStd opened in
 FreeCAD, the Mesh for class panel run on the whole document, the coloured result saved from the
-3D view (isometric, fitted, 1200 x 900). Run under the GUI, from the repository, after
+3D view (isometric, fitted, 1600 x 1200: at 1200 x 900 the 10,000 elements fall under the
+view provider's EDGE_MIN_PIXELS and their edges hide). Run under the GUI, from the repository, after
 `make demo`:
 
     QTWEBENGINE_DISABLE_SANDBOX=1 xvfb-run -a -s "-screen 0 1600x1200x24" \\
@@ -45,13 +46,13 @@ def main():
             break
         _pump(0.1)
     stage, message = panel.form.l_stage.text(), panel.form.l_message.text()
-    FreeCADGui.Control.closeDialog()
-    _pump(0.5)
+    _pump(1.0)  # the result's drawing (element edges included) follows the run's end
     view = FreeCADGui.ActiveDocument.ActiveView
     view.viewIsometric()
     view.fitAll()
     _pump(0.5)
-    view.saveImage(IMAGE, 1200, 900, "White")
+    view.saveImage(IMAGE, 1600, 1200, "White")
+    FreeCADGui.Control.closeDialog()
     with open(os.path.join(ROOT, "build", "screenshot.txt"), "w", encoding="utf-8") as handle:
         handle.write("{} written; the panel said: {} {}\n".format(IMAGE, stage, message))
 
