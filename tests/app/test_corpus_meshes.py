@@ -46,29 +46,30 @@ def mesh_seed(seed, outdir, plates=PLATES, options=None, **model_args):
 # (sizing.segment_count): its flanges' red 31 -> 9, and the extra segments carried 205
 # elements into its webs and plating (density 4.37 -> 4.49, lambda 94.04 -> 94.72). The poor
 # faces' outline counts (session 15) lifted seeds 2, 4 and 28 past their floor + 1.3; judging
-# POOR_VARIANTS as relocation leaves them (session 16) raised 17 floors (seed 13 fell 0.03).
+# POOR_VARIANTS as relocation leaves them and taking every face with 5 % of its elements
+# non-conforming (session 16) lifted every seed (+0.06 to +0.76).
 MEASURED = {
     0: (95.4, 3.13),
-    1: (94.0, 4.59),
-    2: (94.5, 3.63),
+    1: (94.1, 4.59),
+    2: (94.6, 3.63),
     3: (94.7, 2.14),
-    4: (93.2, 1.00),
-    5: (93.7, 1.29),
-    6: (95.3, 2.42),
-    7: (94.8, 0.91),
-    8: (94.4, 1.83),
+    4: (93.6, 1.00),
+    5: (94.0, 1.29),
+    6: (95.4, 2.42),
+    7: (95.2, 0.91),
+    8: (94.5, 1.83),
     9: (93.7, 3.99),
-    10: (95.0, 2.16),
-    11: (94.5, 0.98),
-    12: (95.5, 1.22),
-    13: (96.3, 1.68),
-    14: (95.1, 2.21),
-    15: (95.6, 1.29),
-    16: (94.2, 1.03),
-    17: (93.8, 2.59),
-    18: (91.3, 0.89),
-    19: (95.5, 0.92),
-    28: (90.4, 1.27)
+    10: (95.1, 2.16),
+    11: (94.8, 0.98),
+    12: (95.6, 1.22),
+    13: (96.4, 1.68),
+    14: (95.3, 2.21),
+    15: (95.7, 1.29),
+    16: (94.4, 1.03),
+    17: (94.0, 2.59),
+    18: (91.7, 0.89),
+    19: (95.8, 0.92),
+    28: (90.8, 1.27)
 }
 BROKEN_CHECKS = {}  # seeds whose mesh fails a conformity check: strict xfails, so a fix shows
 # (1: hanging nodes where 80 mm webs ended inside a frame's top strip, and 28: a zero-area
