@@ -1066,10 +1066,10 @@ def _relocated_defects(faces, shots, model, relocation, share=0.0):
     own curves sliding and the rest held: what node relocation will make of them, which the
     meshes as made do not tell (a mesh with fewer non-conforming elements may relocate
     worse). `relocation`: (degenerate, regularity) of MeshOptions, or None to measure the
-    meshes as made. With `share` the
-    model's share of non-conforming elements, the lower third figure is the mesh that raises
-    the model's lambda (a coarser outline with one fewer non-conforming element but a fifth
-    fewer elements lowers it)."""
+    meshes as made. With `share` the model's share of non-conforming elements, the lower
+    third figure is the mesh that raises the model's lambda (a coarser outline with one fewer
+    non-conforming element but a fifth fewer elements lowers it). Gmsh may still hold the 2D
+    nodes of the meshes being judged: a snapshot's own inner nodes come first (_lookup)."""
     known = _known_now()
     planar = [s for s in faces if gmsh.model.getType(2, s) == "Plane"]  # as relocate_nodes
     if relocation is not None and planar:
