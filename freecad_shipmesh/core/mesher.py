@@ -601,6 +601,58 @@ def _field_along(c, boxes):
     return zone_boxes.graded_count(arc, field), field if zone_boxes.one_way(field) else None
 
 
+def grading_sources(model, seg, mapped, fine, band=()):
+    """{curve: spacing} of the curves of free faces (and the curves embedded in them) spaced
+    finer than the minimum size over sizing.GRADED_SOURCE: the pieces, arcs and narrow sides
+    the free mesh beside them must grade from (rule 6). Zone curves are the zones' own."""
+    sources = {}
+    for s in (int(s) for s in model.surfaces):
+        if s in mapped:
+            continue
+        for c in list(model.surface_curves[s]) + list(model.embedded[s]):
+            c = abs(c)
+            spacing = model.length[c] / max(1, seg[c])
+            if c not in band and spacing < fine / sizing.GRADED_SOURCE:
+                sources[c] = spacing
+    return sources
+
+
+def _samples(c, count):
+    """`count` points (count, 3) evenly spaced in curve c's parameter, start to end."""
+    lo, hi = gmsh.model.getParametrizationBounds(1, c)
+    t = np.linspace(lo[0], hi[0], count)
+    return np.array(gmsh.model.getValue(1, c, t.tolist())).reshape(-1, 3)
+
+
+GRADED_SAMPLES = 9  # points along a curve where the grading is read
+
+
+def graded_curves(model, seg, mapped, sources, coarse, band=()):
+    """{curve: the grading's sizes at GRADED_SAMPLES points along it} of the straight curves
+    that bound no mapped face (so no grid's counts change) where the grading from `sources`
+    asks less than sizing.GRADED_REACH of their spacing: their counts in `seg` rise to the
+    grading's integral (never fall), and the free faces they bound grade along their
+    boundary too, not only inside."""
+    if not sources:
+        return {}
+    points = np.vstack([_samples(c, 5) for c in sources])
+    sizes_at = np.repeat([sources[c] for c in sources], 5)
+    tied = {abs(c) for s in mapped for c in model.surface_curves[s]}
+    free = [c for c in (int(c) for c in model.curves) if c not in sources and c not in tied
+            and c not in band and model.straight[c] and c in seg]
+    if not free:
+        return {}
+    along = sizing.graded_sizes(np.vstack([_samples(c, GRADED_SAMPLES) for c in free]),
+                                points, sizes_at, coarse).reshape(len(free), GRADED_SAMPLES)
+    out = {}
+    for c, sizes_along in zip(free, along):
+        if sizes_along.min() < sizing.GRADED_REACH * model.length[c] / max(1, seg[c]):
+            arc = np.linspace(0.0, model.length[c], GRADED_SAMPLES)
+            seg[c] = max(seg[c], zone_boxes.graded_count(arc, sizes_along))
+            out[c] = sizes_along
+    return out
+
+
 def set_zone_field(boxes, coarse):
     """Gmsh's background size field of the fine-mesh zones: for each, a Box field of the
     zone's size inside its box growing linearly to `coarse` over the transition's thickness
@@ -1783,6 +1835,11 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     # refines beyond what the rules force
     info["element_floors"] = element_floors(model, candidates, refined.max_size)
     balance_rings(model, mapped, seg)
+    graded = {}
+    if options.graded_sizes:
+        graded = graded_curves(model, seg, mapped, grading_sources(model, seg, mapped, fine,
+                                                                   band), coarse, band)
+    info["graded_curves"] = len(graded)
     flips = 0
     if recombination is not None:
         flips = fix_parity(model, seg, mapped)  # loose-ended faces count as mapped: their
@@ -1796,6 +1853,14 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
             if field is not None:
                 gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
                                                     zone_boxes.progression(field, n))
+        elif c in graded:
+            sizes_along = graded[c]
+            if zone_boxes.one_way(sizes_along):
+                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
+                                                    zone_boxes.progression(sizes_along, n))
+            else:
+                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Bump",
+                                                    sizing.bump_coefficient(sizes_along))
         else:
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
     set_zone_field(refined.fine_zones, coarse)

@@ -162,6 +162,36 @@ def narrow_faces(sizes, length, candidates, loose=(), spans=None):
     return lowered
 
 
+GRADED_SOURCE = GRADING  # a curve of a free face spaced finer than the minimum size over this
+# grades the free mesh round it (graded_sizes)
+GRADED_RATE = GRADING - 1.0  # growth of the size per unit distance from such a curve: an
+# element of size h is followed by one of GRADING h
+GRADED_REACH = 0.8  # a free curve is graded where the field asks less than this of its spacing
+
+
+def graded_sizes(points, source_points, source_sizes, coarse, rate=GRADED_RATE):
+    """The size the grading asks at each of `points` (P, 3): from each source point (S, 3) of
+    size h, h + rate x distance, the least of them, at most `coarse` (rule 6 of
+    docs/SIZING.md: a 20 mm piece between junctions, an opening's 57 mm arcs, a narrow face's
+    side grade the free faces beside them instead of meeting 190 mm elements in fans)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.full(len(points), float(coarse))
+    for start in range(0, len(points), 256):  # (256, S) distances at a time
+        d = np.linalg.norm(points[start:start + 256, None, :] - source_points[None, :, :], axis=2)
+        out[start:start + 256] = np.minimum(out[start:start + 256],
+                                            (source_sizes[None, :] + rate * d).min(axis=1))
+    return out
+
+
+def bump_coefficient(sizes):
+    """Gmsh's Bump coefficient for a curve whose sizes fall toward both ends: about the
+    ratio of its end sizes to its middle one to the power 1.3 (Gmsh 4.15's law, measured: 0.1
+    gives ends at 0.17 of the middle, 0.25 at 0.35), within 0.05 .. 1."""
+    sizes = np.asarray(sizes, dtype=float)
+    ratio = min(sizes[0], sizes[-1]) / max(float(sizes.max()), 1e-12)
+    return float(np.clip(ratio ** 1.3, 0.05, 1.0))
+
+
 CLASS_ASPECT = 3.0  # the class limit on a quad's longest / shortest edge (DOMAIN.md)
 
 

@@ -206,3 +206,21 @@ def test_a_flange_split_by_junctions_keeps_every_piece_within_the_class_aspect()
     assert set(active) == {1}
     assert seg[1] == seg[3] + seg[4] + seg[5]
     assert max(length[c] / seg[c] for c in (1, 3, 4, 5)) <= sizing.CLASS_ASPECT * 30.0
+
+
+def test_the_grading_grows_by_half_its_distance_from_the_nearest_fine_curve_to_the_coarse():
+    """Rule 6's law: h + 0.5 d from each source point, the least of them, at most coarse."""
+    sources = np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0]])
+    points = np.array([[0.0, 0.0, 0.0], [40.0, 0.0, 0.0], [900.0, 0.0, 0.0], [0.0, 5000.0, 0.0]])
+    sizes = sizing.graded_sizes(points, sources, np.array([20.0, 60.0]), COARSE)
+    assert np.allclose(sizes, [20.0, 40.0, min(60.0 + 50.0, COARSE), COARSE])
+    assert sizing.GRADED_RATE == sizing.GRADING - 1.0  # an element h, then one of 1.5 h
+
+
+def test_a_bump_asks_ends_finer_than_its_middle_the_finer_the_lower_its_coefficient():
+    """Gmsh's Bump law as bump_coefficient reads it: a curve graded from 20 mm at both ends to
+    90 mm in its middle takes a coefficient below one, lower than for ends of 45 mm."""
+    fine_ends = sizing.bump_coefficient([20.0, 55.0, 90.0, 55.0, 20.0])
+    coarser_ends = sizing.bump_coefficient([45.0, 70.0, 90.0, 70.0, 45.0])
+    assert 0.05 <= fine_ends < coarser_ends < 1.0
+    assert sizing.bump_coefficient([90.0] * 5) == 1.0
