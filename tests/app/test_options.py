@@ -38,7 +38,7 @@ def every_field_changed():
                        time_limit=300.0,
                        max_elements=1000, reuse_congruent=False, loose_strip_ends=False,
                        virtual_stiffeners=False,
-                       align_junctions=True, opening_rings=True, render=False,
+                       align_junctions=True, opening_rings=True, graded_sizes=True, render=False,
                        formats=("msh", "bdf"),
                        opening_segments=10, snap_strip_corners=0.2, sharp_corners=0.3,
                        default_thickness=12.0,
