@@ -531,6 +531,7 @@ class TaskMeshPanel:
         f.ck_transfinite.setChecked(bool(opts.transfinite))
         f.ck_snap_strips.setChecked(bool(opts.snap_strip_corners))
         f.ck_opening_rings.setChecked(bool(opts.opening_rings))
+        f.ck_graded_sizes.setChecked(bool(opts.graded_sizes))
         self._snap_fraction = opts.snap_strip_corners or MeshOptions().snap_strip_corners
         f.ck_sharp_corners.setChecked(bool(opts.sharp_corners))
         self._sharp_fraction = opts.sharp_corners or MeshOptions().sharp_corners
@@ -564,6 +565,7 @@ class TaskMeshPanel:
             transfinite=f.ck_transfinite.isChecked(),
             snap_strip_corners=self._snap_fraction if f.ck_snap_strips.isChecked() else 0.0,
             opening_rings=f.ck_opening_rings.isChecked(),
+            graded_sizes=f.ck_graded_sizes.isChecked(),
             sharp_corners=self._sharp_fraction if f.ck_sharp_corners.isChecked() else 0.0,
             smoothing=f.sb_smoothing.value(),
             degenerate_angle=self._degenerate[0],

@@ -297,6 +297,20 @@ def test_structured_rings_are_off_by_default_and_reach_the_worker_when_ticked(sa
         close_panel(panel)
 
 
+def test_graded_sizes_are_off_by_default_and_reach_the_worker_when_ticked(sample_doc):
+    """Graded sizes are an option (docs/SIZING.md section 11): unticked by default; ticked,
+    the worker gets --graded-sizes."""
+    panel = open_panel_by_command()
+    try:
+        assert not panel.form.ck_graded_sizes.isChecked()
+        assert "--graded-sizes" not in task_mesh.option_arguments(panel.options())
+        panel.form.ck_graded_sizes.setChecked(True)
+        assert panel.options().graded_sizes
+        assert "--graded-sizes" in task_mesh.option_arguments(panel.options())
+    finally:
+        close_panel(panel)
+
+
 def test_the_worker_s_lines_within_a_stage_are_shown_together(sample_doc):
     """Every widget change recomposes the window with its 3D view (task_mesh.PanelUpdates):
     a stage's many lines are shown at most every UPDATE_INTERVAL_MS, a new stage at once, and

@@ -73,7 +73,8 @@ def test_ui_files_load():
     form = FreeCADGui.PySideUic.loadUi(resources.ui("TaskMesh"))
     for widget in ("progress", "te_log", "tw_defects", "pb_cancel", "sb_tolerance",
                    "sb_min_size", "sb_max_size", "cb_algorithm", "cb_recombination",
-                   "ck_transfinite", "ck_snap_strips", "ck_opening_rings", "sb_smoothing"):
+                   "ck_transfinite", "ck_snap_strips", "ck_opening_rings", "ck_graded_sizes",
+                   "sb_smoothing"):
         assert getattr(form, widget, None) is not None, widget
 
 
