@@ -629,17 +629,22 @@ GRADED_SAMPLES = 9  # points along a curve where the grading is read
 
 def graded_curves(model, seg, mapped, sources, coarse, band=()):
     """{curve: the grading's sizes at GRADED_SAMPLES points along it} of the straight curves
-    that bound no mapped face (so no grid's counts change) where the grading from `sources`
-    asks less than sizing.GRADED_REACH of their spacing: their counts in `seg` rise to the
-    grading's integral (never fall), and the free faces they bound grade along their
-    boundary too, not only inside."""
+    that bound no mapped face (so no grid's counts change) and a free face holding an opening,
+    where the grading from `sources` asks less than sizing.GRADED_REACH of their spacing:
+    their counts in `seg` rise to the grading's integral (never fall), and the faces round
+    the opening grade along their boundary too, not only inside. Faces without an opening are
+    left to grade inside by themselves: with every free curve graded, corpus seed 1001's
+    plating fell from 98.8 to 97.0 at a fifth more elements (docs/SIZING.md section 11)."""
     if not sources:
         return {}
     points = np.vstack([_samples(c, 5) for c in sources])
     sizes_at = np.repeat([sources[c] for c in sources], 5)
     tied = {abs(c) for s in mapped for c in model.surface_curves[s]}
+    holed = {int(s) for s in model.surfaces if int(s) not in mapped
+             and len(gmsh.model.occ.getCurveLoops(int(s))[0]) > 1}
+    bounding = _bounding(model)
     free = [c for c in (int(c) for c in model.curves) if c not in sources and c not in tied
-            and c not in band and model.straight[c] and c in seg]
+            and c not in band and model.straight[c] and c in seg and bounding[c] & holed]
     if not free:
         return {}
     along = sizing.graded_sizes(np.vstack([_samples(c, GRADED_SAMPLES) for c in free]),

@@ -229,13 +229,12 @@ class MeshOptions:
         "and keep the mesh with the fewest non-conforming elements (core.mesher.poor_opinions)")
     graded_sizes: bool = _option(
         False, "--graded-sizes", SWITCH,
-        "grade the free faces from their finely spaced curves (a junction's 20 mm pieces, an "
-        "opening's arcs, a narrow face's sides) at 1.5 per element up to the coarse size "
+        "grade the free faces round openings from their finely spaced curves (the "
+        "opening's arcs, a junction's short pieces) at 1.5 per element up to the coarse size, "
         "along the curves that bound no mapped face; Gmsh carries the boundary's sizes inside "
-        "(docs/SIZING.md rule 6)")
-    # the bundled sample 95.5 -> 97.3 and the openings test 93.6 -> 96.7, but at 12 % more
-    # elements, xi 3 to 9 points lower, corpus seed 1001 no higher and seed 28 lower: not yet
-    # the default
+        "(docs/SIZING.md section 11)")
+    # the bundled sample 95.5 -> 97.2 and the openings test 93.6 -> 96.7, but at 10-13 % more
+    # elements, xi 2 to 7 points lower, corpus seed 1001's red higher: not yet the default
     node_relocation: bool = _option(
         True, "--no-node-relocation", SWITCH,
         "move the inner nodes of non-conforming elements of free planar faces, one at a time, "
