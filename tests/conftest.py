@@ -25,6 +25,19 @@ def reference_path(key):
     return path
 
 
+@pytest.fixture
+def gmsh_session():
+    """Gmsh initialised without the user's configuration and quiet, finalised after: the
+    module, for the tests that build and mesh their own small models."""
+    gmsh = pytest.importorskip("gmsh")
+    gmsh.initialize(["-noenv"])
+    gmsh.option.setNumber("General.Terminal", 0)
+    try:
+        yield gmsh
+    finally:
+        gmsh.finalize()
+
+
 @pytest.fixture(params=sorted(REFERENCE_FILES))
 def reference(request):
     """Each reference dictionary in turn, loaded."""

@@ -1038,7 +1038,7 @@ class _Outline:
             lines = _lines(c)
             self.original[c] = (np.asarray(tags, dtype=np.int64), np.reshape(xyz, (-1, 3)),
                                 np.asarray(t, dtype=float), list(lines))
-            self.ends[c] = (int(lines[0]), int(lines[-1]))
+            self.ends[c] = _curve_ends(lines)
 
     def counts(self):
         """{curve: its segments now}."""
@@ -1084,6 +1084,11 @@ def _lines(c):
     """The node pairs of curve `c`'s line elements, flat; Gmsh lays them in order along it,
     so the first and last are the nodes at its start and end."""
     return gmsh.model.mesh.getElements(1, c)[2][0]
+
+
+def _curve_ends(lines):
+    """(start node, end node) of a curve from its _lines."""
+    return int(lines[0]), int(lines[-1])
 
 
 def set_curves(meshes):
@@ -1241,9 +1246,8 @@ def replay_outlines(snapshots, replaced):
         new = np.arange(node_tag, node_tag + len(old), dtype=np.int64)
         at = 0
         for c, (tags, points, t, _) in curves.items():
-            lines = _lines(c)
             meshes[c] = (new[at:at + len(tags)], points, t,
-                         _chain((int(lines[0]), int(lines[-1])), new[at:at + len(tags)]))
+                         _chain(_curve_ends(_lines(c)), new[at:at + len(tags)]))
             at += len(tags)
             count += 1
         node_tag += len(old)

@@ -12,25 +12,20 @@ from freecad_shipmesh.core import mesher  # noqa: E402
 
 
 @pytest.fixture
-def holed_plate():
+def holed_plate(gmsh_session):
     """A 1,000 x 600 plate with a 240 mm hole, its 1D mesh made: (surface, hole curve)."""
-    gmsh.initialize(["-noenv"])
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("holed")
-        occ = gmsh.model.occ
-        plate = occ.addRectangle(0, 0, 0, 1000, 600)
-        hole = occ.addDisk(500, 300, 0, 120, 120)
-        (face,), _ = occ.cut([(2, plate)], [(2, hole)])
-        occ.synchronize()
-        gmsh.option.setNumber("Mesh.MeshSizeMax", 100)
-        gmsh.option.setNumber("Mesh.RecombineAll", 1)
-        gmsh.model.mesh.generate(1)
-        curves = [abs(c) for _, c in gmsh.model.getBoundary([face], oriented=True)]
-        circle = next(c for c in curves if gmsh.model.getType(1, c) != "Line")
-        yield face[1], circle
-    finally:
-        gmsh.finalize()
+    gmsh.model.add("holed")
+    occ = gmsh.model.occ
+    plate = occ.addRectangle(0, 0, 0, 1000, 600)
+    hole = occ.addDisk(500, 300, 0, 120, 120)
+    (face,), _ = occ.cut([(2, plate)], [(2, hole)])
+    occ.synchronize()
+    gmsh.option.setNumber("Mesh.MeshSizeMax", 100)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.model.mesh.generate(1)
+    curves = [abs(c) for _, c in gmsh.model.getBoundary([face], oriented=True)]
+    circle = next(c for c in curves if gmsh.model.getType(1, c) != "Line")
+    return face[1], circle
 
 
 def _one_d():

@@ -471,44 +471,39 @@ def test_degenerate_elements_fail_check_e():
 # --- against Gmsh ------------------------------------------------------------------------------
 
 
-def test_sicn_matches_gmsh_on_a_recombined_square():
-    gmsh = pytest.importorskip("gmsh")
-    gmsh.initialize(["-noenv"])
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("square")
-        gmsh.model.occ.addRectangle(0, 0, 0, 10, 10)
-        gmsh.model.occ.addDisk(6.5, 4.0, 0, 1.5, 1.5)
-        gmsh.model.occ.cut([(2, 1)], [(2, 2)])
-        gmsh.model.occ.synchronize()
-        gmsh.option.setNumber("Mesh.MeshSizeMax", 0.9)
-        gmsh.option.setNumber("Mesh.Algorithm", 8)
-        gmsh.option.setNumber("Mesh.RecombineAll", 1)
-        gmsh.model.mesh.generate(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
-        index[tags] = np.arange(len(tags))
-        nodes = coords.reshape(-1, 3)
-        parts = {}
-        for etype, width in ((3, 4), (2, 3)):
-            etags, enodes = gmsh.model.mesh.getElementsByType(etype)
-            parts[etype] = (etags, index[np.asarray(enodes, dtype=np.int64).reshape(-1, width)])
-        q_tags, quads = parts[3]
-        t_tags, triangles = parts[2]
-        gmsh_q = np.array(gmsh.model.mesh.getElementQualities(q_tags, "minSICN"))
-        gmsh_t = np.array(gmsh.model.mesh.getElementQualities(t_tags, "minSICN"))
+def test_sicn_matches_gmsh_on_a_recombined_square(gmsh_session):
+    gmsh = gmsh_session
+    gmsh.model.add("square")
+    gmsh.model.occ.addRectangle(0, 0, 0, 10, 10)
+    gmsh.model.occ.addDisk(6.5, 4.0, 0, 1.5, 1.5)
+    gmsh.model.occ.cut([(2, 1)], [(2, 2)])
+    gmsh.model.occ.synchronize()
+    gmsh.option.setNumber("Mesh.MeshSizeMax", 0.9)
+    gmsh.option.setNumber("Mesh.Algorithm", 8)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.model.mesh.generate(2)
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    nodes = coords.reshape(-1, 3)
+    parts = {}
+    for etype, width in ((3, 4), (2, 3)):
+        etags, enodes = gmsh.model.mesh.getElementsByType(etype)
+        parts[etype] = (etags, index[np.asarray(enodes, dtype=np.int64).reshape(-1, width)])
+    q_tags, quads = parts[3]
+    t_tags, triangles = parts[2]
+    gmsh_q = np.array(gmsh.model.mesh.getElementQualities(q_tags, "minSICN"))
+    gmsh_t = np.array(gmsh.model.mesh.getElementQualities(t_tags, "minSICN"))
 
-        # the same nodes, jittered and lifted out of plane, as a discrete surface
-        rng = np.random.default_rng(11)
-        warped = nodes + rng.normal(0.0, 0.12, nodes.shape)
-        gmsh.model.add("warped")
-        surface = gmsh.model.addDiscreteEntity(2)
-        gmsh.model.mesh.addNodes(2, surface, tags, warped.ravel())
-        gmsh.model.mesh.addElementsByType(surface, 3, [], tags[quads].ravel())
-        w_tags = gmsh.model.mesh.getElementsByType(3)[0]
-        gmsh_w = np.array(gmsh.model.mesh.getElementQualities(w_tags, "minSICN"))
-    finally:
-        gmsh.finalize()
+    # the same nodes, jittered and lifted out of plane, as a discrete surface
+    rng = np.random.default_rng(11)
+    warped = nodes + rng.normal(0.0, 0.12, nodes.shape)
+    gmsh.model.add("warped")
+    surface = gmsh.model.addDiscreteEntity(2)
+    gmsh.model.mesh.addNodes(2, surface, tags, warped.ravel())
+    gmsh.model.mesh.addElementsByType(surface, 3, [], tags[quads].ravel())
+    w_tags = gmsh.model.mesh.getElementsByType(3)[0]
+    gmsh_w = np.array(gmsh.model.mesh.getElementQualities(w_tags, "minSICN"))
 
     assert len(quads) > 50
     mesh = make_mesh(nodes, quads=quads, triangles=triangles)
@@ -519,9 +514,9 @@ def test_sicn_matches_gmsh_on_a_recombined_square():
     assert np.allclose(quality.quad_metrics(warped, quads)[2], gmsh_w, atol=1e-6, rtol=0)
 
 
-def test_sicn_matches_gmsh_on_folded_and_warped_quads():
+def test_sicn_matches_gmsh_on_folded_and_warped_quads(gmsh_session):
     """Random, often folded and warped quads and triangles: the signed value must agree too."""
-    gmsh = pytest.importorskip("gmsh")
+    gmsh = gmsh_session
     rng = np.random.default_rng(5)
     n = 300
     square = np.array(UNIT_SQUARE, dtype=float)
@@ -529,19 +524,14 @@ def test_sicn_matches_gmsh_on_folded_and_warped_quads():
     tris = square[None, :3] + rng.normal(0.0, 0.3, (n, 3, 3))
     nodes = np.concatenate([quads.reshape(-1, 3), tris.reshape(-1, 3)])
     tags = np.arange(1, len(nodes) + 1)
-    gmsh.initialize(["-noenv"])
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("random")
-        surface = gmsh.model.addDiscreteEntity(2)
-        gmsh.model.mesh.addNodes(2, surface, tags, nodes.ravel())
-        gmsh.model.mesh.addElementsByType(surface, 3, np.arange(1, n + 1), tags[: 4 * n])
-        gmsh.model.mesh.addElementsByType(surface, 2, np.arange(n + 1, 2 * n + 1),
-                                          tags[4 * n:])
-        gmsh_sicn = np.array(gmsh.model.mesh.getElementQualities(np.arange(1, 2 * n + 1),
-                                                                 "minSICN"))
-    finally:
-        gmsh.finalize()
+    gmsh.model.add("random")
+    surface = gmsh.model.addDiscreteEntity(2)
+    gmsh.model.mesh.addNodes(2, surface, tags, nodes.ravel())
+    gmsh.model.mesh.addElementsByType(surface, 3, np.arange(1, n + 1), tags[: 4 * n])
+    gmsh.model.mesh.addElementsByType(surface, 2, np.arange(n + 1, 2 * n + 1),
+                                      tags[4 * n:])
+    gmsh_sicn = np.array(gmsh.model.mesh.getElementQualities(np.arange(1, 2 * n + 1),
+                                                             "minSICN"))
     mesh = make_mesh(nodes, quads=np.arange(4 * n).reshape(n, 4),
                      triangles=np.arange(4 * n, 7 * n).reshape(n, 3))
     q = quality.element_quality(mesh)
@@ -549,41 +539,36 @@ def test_sicn_matches_gmsh_on_folded_and_warped_quads():
     assert np.allclose(q.sicn, gmsh_sicn, atol=1e-6, rtol=0)
 
 
-def test_gmsh_t_junction_passes_every_check():
+def test_gmsh_t_junction_passes_every_check(gmsh_session):
     """A deck and a web standing on it, fragmented and meshed by Gmsh: conforming by
     construction, so every check must pass (no false alarm on real mesher output)."""
-    gmsh = pytest.importorskip("gmsh")
-    gmsh.initialize(["-noenv"])
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("t")
-        occ = gmsh.model.occ
-        deck = occ.addRectangle(0, 0, 0, 3000, 2000)
-        web = occ.addRectangle(0, 0, 0, 3000, 600)
-        occ.rotate([(2, web)], 0, 0, 0, 1, 0, 0, math.pi / 2)
-        occ.translate([(2, web)], 0, 1000, 0)
-        _, children = occ.fragment([(2, deck)], [(2, web)])
-        occ.synchronize()
-        plate_of = {tag: index for index, kids in enumerate(children) for _, tag in kids}
-        gmsh.option.setNumber("Mesh.MeshSizeMax", 150.0)
-        gmsh.option.setNumber("Mesh.Algorithm", 8)
-        gmsh.option.setNumber("Mesh.RecombineAll", 1)
-        gmsh.model.mesh.generate(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
-        index[tags] = np.arange(len(tags))
-        quads, triangles, quad_plate, triangle_plate = [], [], [], []
-        for _, surface in gmsh.model.getEntities(2):
-            for etype, width, out, owner in ((3, 4, quads, quad_plate),
-                                             (2, 3, triangles, triangle_plate)):
-                _, enodes = gmsh.model.mesh.getElementsByType(etype, surface)
-                conn = index[np.asarray(enodes, dtype=np.int64).reshape(-1, width)]
-                out.append(conn)
-                owner.append(np.full(len(conn), plate_of[surface]))
-        _, lines = gmsh.model.mesh.getElementsByType(1)
-        curve_edges = index[np.asarray(lines, dtype=np.int64).reshape(-1, 2)]
-    finally:
-        gmsh.finalize()
+    gmsh = gmsh_session
+    gmsh.model.add("t")
+    occ = gmsh.model.occ
+    deck = occ.addRectangle(0, 0, 0, 3000, 2000)
+    web = occ.addRectangle(0, 0, 0, 3000, 600)
+    occ.rotate([(2, web)], 0, 0, 0, 1, 0, 0, math.pi / 2)
+    occ.translate([(2, web)], 0, 1000, 0)
+    _, children = occ.fragment([(2, deck)], [(2, web)])
+    occ.synchronize()
+    plate_of = {tag: index for index, kids in enumerate(children) for _, tag in kids}
+    gmsh.option.setNumber("Mesh.MeshSizeMax", 150.0)
+    gmsh.option.setNumber("Mesh.Algorithm", 8)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.model.mesh.generate(2)
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    quads, triangles, quad_plate, triangle_plate = [], [], [], []
+    for _, surface in gmsh.model.getEntities(2):
+        for etype, width, out, owner in ((3, 4, quads, quad_plate),
+                                         (2, 3, triangles, triangle_plate)):
+            _, enodes = gmsh.model.mesh.getElementsByType(etype, surface)
+            conn = index[np.asarray(enodes, dtype=np.int64).reshape(-1, width)]
+            out.append(conn)
+            owner.append(np.full(len(conn), plate_of[surface]))
+    _, lines = gmsh.model.mesh.getElementsByType(1)
+    curve_edges = index[np.asarray(lines, dtype=np.int64).reshape(-1, 2)]
     nodes = coords.reshape(-1, 3)
     junction = curve_edges[np.all(np.isclose(nodes[curve_edges][:, :, 1], 1000.0)
                                   & np.isclose(nodes[curve_edges][:, :, 2], 0.0), axis=1)]
