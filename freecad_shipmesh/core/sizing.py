@@ -24,6 +24,11 @@ face shares, or only narrow strips that can follow, may go as fine as its face's
 already is: a strip whose one end a junction splits stays mapped, its other end taking the
 split's spacing.
 
+With ``--graded-sizes`` (rule 6, off by default) the curves of the free faces round an opening
+that bound no mapped face also grade: from the free faces' curves spaced finer than the
+minimum size over GRADING (the opening's arcs, a junction's short pieces) the size grows by
+GRADING per element up to the coarse size (graded_sizes), and those curves take its counts.
+
 The face rules (FACE_RULES) say how each face was meshed; the mesher records one per surface.
 """
 
@@ -171,9 +176,9 @@ GRADED_REACH = 0.8  # a free curve is graded where the field asks less than this
 
 def graded_sizes(points, source_points, source_sizes, coarse, rate=GRADED_RATE):
     """The size the grading asks at each of `points` (P, 3): from each source point (S, 3) of
-    size h, h + rate x distance, the least of them, at most `coarse` (rule 6 of
-    docs/SIZING.md: a 20 mm piece between junctions, an opening's 57 mm arcs, a narrow face's
-    side grade the free faces beside them instead of meeting 190 mm elements in fans)."""
+    size h, h + rate x distance, the least of them, at most `coarse` (rule 6, docs/SIZING.md
+    section 11: an opening's 57 mm arcs grade the band round it instead of meeting 190 mm
+    elements in fans)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     out = np.full(len(points), float(coarse))
     for start in range(0, len(points), 256):  # (256, S) distances at a time
