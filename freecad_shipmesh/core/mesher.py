@@ -587,15 +587,26 @@ def fine_zone_sizes(model, boxes, sizes, candidates):
     return band
 
 
-FIELD_SAMPLES = 9  # points along a transition curve where its field size is read
+FIELD_SAMPLES = 9  # points along a curve where a size law is read (a zone's transition field,
+# the grading of rule 6)
+
+
+def _samples(c, count):
+    """`count` points (count, 3) evenly spaced in curve c's parameter, start to end."""
+    lo, hi = gmsh.model.getParametrizationBounds(1, c)
+    t = np.linspace(lo[0], hi[0], count)
+    return np.array(gmsh.model.getValue(1, c, t.tolist())).reshape(-1, 3)
+
+
+def _holds_opening(s):
+    """Whether face s has more than one curve loop (an opening cut in it)."""
+    return len(gmsh.model.occ.getCurveLoops(s)[0]) > 1
 
 
 def _field_along(c, boxes):
     """(segments, field sizes at FIELD_SAMPLES points from start to end) of curve c; the
     sizes None where they do not run one way (see fine_zone_sizes)."""
-    t0, t1 = gmsh.model.getParametrizationBounds(1, c)
-    t = np.linspace(t0[0], t1[0], FIELD_SAMPLES)
-    xyz = np.array(gmsh.model.getValue(1, c, t)).reshape(-1, 3)
+    xyz = _samples(c, FIELD_SAMPLES)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))])
     field = zone_boxes.field_size(boxes, xyz)
     return zone_boxes.graded_count(arc, field), field if zone_boxes.one_way(field) else None
@@ -617,18 +628,8 @@ def grading_sources(model, seg, mapped, fine, band=()):
     return sources
 
 
-def _samples(c, count):
-    """`count` points (count, 3) evenly spaced in curve c's parameter, start to end."""
-    lo, hi = gmsh.model.getParametrizationBounds(1, c)
-    t = np.linspace(lo[0], hi[0], count)
-    return np.array(gmsh.model.getValue(1, c, t.tolist())).reshape(-1, 3)
-
-
-GRADED_SAMPLES = 9  # points along a curve where the grading is read
-
-
 def graded_curves(model, seg, mapped, sources, coarse, band=()):
-    """{curve: the grading's sizes at GRADED_SAMPLES points along it} of the straight curves
+    """{curve: the grading's sizes at FIELD_SAMPLES points along it} of the straight curves
     that bound no mapped face (so no grid's counts change) and a free face holding an opening,
     where the grading from `sources` asks less than sizing.GRADED_REACH of their spacing:
     their counts in `seg` rise to the grading's integral (never fall), and the faces round
@@ -640,19 +641,18 @@ def graded_curves(model, seg, mapped, sources, coarse, band=()):
     points = np.vstack([_samples(c, 5) for c in sources])
     sizes_at = np.repeat([sources[c] for c in sources], 5)
     tied = {abs(c) for s in mapped for c in model.surface_curves[s]}
-    holed = {int(s) for s in model.surfaces if int(s) not in mapped
-             and len(gmsh.model.occ.getCurveLoops(int(s))[0]) > 1}
+    holed = {int(s) for s in model.surfaces if int(s) not in mapped and _holds_opening(int(s))}
     bounding = _bounding(model)
     free = [c for c in (int(c) for c in model.curves) if c not in sources and c not in tied
             and c not in band and model.straight[c] and c in seg and bounding[c] & holed]
     if not free:
         return {}
-    along = sizing.graded_sizes(np.vstack([_samples(c, GRADED_SAMPLES) for c in free]),
-                                points, sizes_at, coarse).reshape(len(free), GRADED_SAMPLES)
+    along = sizing.graded_sizes(np.vstack([_samples(c, FIELD_SAMPLES) for c in free]),
+                                points, sizes_at, coarse).reshape(len(free), FIELD_SAMPLES)
     out = {}
     for c, sizes_along in zip(free, along):
         if sizes_along.min() < sizing.GRADED_REACH * model.length[c] / max(1, seg[c]):
-            arc = np.linspace(0.0, model.length[c], GRADED_SAMPLES)
+            arc = np.linspace(0.0, model.length[c], FIELD_SAMPLES)
             seg[c] = max(seg[c], zone_boxes.graded_count(arc, sizes_along))
             out[c] = sizes_along
     return out
@@ -1176,7 +1176,7 @@ def outline_opinions(faces, own, model, shown, optimize, recombination, done, as
     tried = kept = 0
     outlines = {s: _Outline(own[s], {c: _least_count(model, c, opening_segments) for c in own[s]})
                 for s in faces
-                if s in own and asks(s) and len(gmsh.model.occ.getCurveLoops(s)[0]) > 1}
+                if s in own and asks(s) and _holds_opening(s)}
     if not outlines:
         return {}, 0, 0
     replaced = {}
@@ -1857,21 +1857,16 @@ def _mesh_at(model, refined, options, recombination, candidates, factor, say):
     info.update(mapped_faces=len(mapped) - len(loose), loose_ended_faces=len(loose),
                 surfaces=len(model.surfaces), parity_flips=flips)
     for c, n in seg.items():
-        if c in band:  # graded through a zone's transition, or left to its field
-            field = band[c][1]
-            if field is not None:
-                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
-                                                    zone_boxes.progression(field, n))
-        elif c in graded:
-            sizes_along = graded[c]
-            if zone_boxes.one_way(sizes_along):
-                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
-                                                    zone_boxes.progression(sizes_along, n))
-            else:
-                gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Bump",
-                                                    sizing.bump_coefficient(sizes_along))
-        else:
+        if c in band and band[c][1] is None:
+            continue  # a zone's transition passes it: left to the zone's field
+        along = band[c][1] if c in band else graded.get(c)  # a zone's sizes run one way
+        if along is None:
             gmsh.model.mesh.setTransfiniteCurve(c, n + 1)
+        elif zone_boxes.one_way(along):
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Progression",
+                                                zone_boxes.progression(along, n))
+        else:
+            gmsh.model.mesh.setTransfiniteCurve(c, n + 1, "Bump", sizing.bump_coefficient(along))
     set_zone_field(refined.fine_zones, coarse)
     for s in (int(s) for s in model.surfaces):  # Frontal-Delaunay for Quads lays no node
         # inside a warped (spline) face on the field: W1's zone had 50 x 427 mm quads there

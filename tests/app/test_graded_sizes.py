@@ -1,7 +1,7 @@
-"""Graded sizes (MeshOptions.graded_sizes, docs/SIZING.md rule 6) on issue 15's openings test:
-the curves that bound no mapped face grade from the openings' arcs and the junctions' short
-pieces, and the model holds more conforming elements than without the option, every check
-passing."""
+"""Graded sizes (MeshOptions.graded_sizes, docs/SIZING.md section 11) on issue 15's openings
+test: the curves of the free faces round its openings that bound no mapped face grade from the
+openings' arcs, and the model holds more conforming elements than without the option, every
+check passing."""
 
 import io
 

@@ -471,6 +471,19 @@ def test_degenerate_elements_fail_check_e():
 # --- against Gmsh ------------------------------------------------------------------------------
 
 
+def _quad_mesh(gmsh, size):
+    """Mesh Gmsh's current model as the mesher does (Frontal-Delaunay for Quads, recombined)
+    at `size`: (node tags, coordinates flat, the row of each tag)."""
+    gmsh.option.setNumber("Mesh.MeshSizeMax", size)
+    gmsh.option.setNumber("Mesh.Algorithm", 8)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.model.mesh.generate(2)
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    return tags, coords, index
+
+
 def test_sicn_matches_gmsh_on_a_recombined_square(gmsh_session):
     gmsh = gmsh_session
     gmsh.model.add("square")
@@ -478,13 +491,7 @@ def test_sicn_matches_gmsh_on_a_recombined_square(gmsh_session):
     gmsh.model.occ.addDisk(6.5, 4.0, 0, 1.5, 1.5)
     gmsh.model.occ.cut([(2, 1)], [(2, 2)])
     gmsh.model.occ.synchronize()
-    gmsh.option.setNumber("Mesh.MeshSizeMax", 0.9)
-    gmsh.option.setNumber("Mesh.Algorithm", 8)
-    gmsh.option.setNumber("Mesh.RecombineAll", 1)
-    gmsh.model.mesh.generate(2)
-    tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
-    index[tags] = np.arange(len(tags))
+    tags, coords, index = _quad_mesh(gmsh, 0.9)
     nodes = coords.reshape(-1, 3)
     parts = {}
     for etype, width in ((3, 4), (2, 3)):
@@ -552,13 +559,7 @@ def test_gmsh_t_junction_passes_every_check(gmsh_session):
     _, children = occ.fragment([(2, deck)], [(2, web)])
     occ.synchronize()
     plate_of = {tag: index for index, kids in enumerate(children) for _, tag in kids}
-    gmsh.option.setNumber("Mesh.MeshSizeMax", 150.0)
-    gmsh.option.setNumber("Mesh.Algorithm", 8)
-    gmsh.option.setNumber("Mesh.RecombineAll", 1)
-    gmsh.model.mesh.generate(2)
-    tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = np.zeros(int(tags.max()) + 1, dtype=np.int64)
-    index[tags] = np.arange(len(tags))
+    tags, coords, index = _quad_mesh(gmsh, 150.0)
     quads, triangles, quad_plate, triangle_plate = [], [], [], []
     for _, surface in gmsh.model.getEntities(2):
         for etype, width, out, owner in ((3, 4, quads, quad_plate),

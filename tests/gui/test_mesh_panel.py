@@ -283,30 +283,19 @@ def test_an_idealisation_on_by_default_can_be_switched_off_in_the_panel(sample_d
         close_panel(panel)
 
 
-def test_structured_rings_are_off_by_default_and_reach_the_worker_when_ticked(sample_doc):
-    """Rings round web openings are an option (docs/SIZING.md section 7): unticked by default;
-    ticked, the worker gets --opening-rings."""
+@pytest.mark.parametrize("box, option, flag", [
+    ("ck_opening_rings", "opening_rings", "--opening-rings"),
+    ("ck_graded_sizes", "graded_sizes", "--graded-sizes")])
+def test_an_option_off_by_default_reaches_the_worker_when_ticked(sample_doc, box, option, flag):
+    """Rings round web openings (docs/SIZING.md section 7) and graded sizes (section 11) are
+    options: unticked by default; ticked, the worker gets their flag."""
     panel = open_panel_by_command()
     try:
-        assert not panel.form.ck_opening_rings.isChecked()
-        assert "--opening-rings" not in task_mesh.option_arguments(panel.options())
-        panel.form.ck_opening_rings.setChecked(True)
-        assert panel.options().opening_rings
-        assert "--opening-rings" in task_mesh.option_arguments(panel.options())
-    finally:
-        close_panel(panel)
-
-
-def test_graded_sizes_are_off_by_default_and_reach_the_worker_when_ticked(sample_doc):
-    """Graded sizes are an option (docs/SIZING.md section 11): unticked by default; ticked,
-    the worker gets --graded-sizes."""
-    panel = open_panel_by_command()
-    try:
-        assert not panel.form.ck_graded_sizes.isChecked()
-        assert "--graded-sizes" not in task_mesh.option_arguments(panel.options())
-        panel.form.ck_graded_sizes.setChecked(True)
-        assert panel.options().graded_sizes
-        assert "--graded-sizes" in task_mesh.option_arguments(panel.options())
+        assert not getattr(panel.form, box).isChecked()
+        assert flag not in task_mesh.option_arguments(panel.options())
+        getattr(panel.form, box).setChecked(True)
+        assert getattr(panel.options(), option)
+        assert flag in task_mesh.option_arguments(panel.options())
     finally:
         close_panel(panel)
 
